@@ -1,0 +1,281 @@
+//! Classification of a cell by one reading (Eq. 2) and its occupancy value
+//! (Eq. 3).
+//!
+//! With `d = Dc − S` (`Dc` the distance from the sensor to the cell's centre,
+//! `S` the reading, `Cs` the cell size):
+//!
+//! | class    | Eq. 2 condition                      | Eq. 3 value      |
+//! |----------|--------------------------------------|------------------|
+//! | occupied | `|d| < Cs/2`                         | `1 − Occup0`     |
+//! | free     | `S = r`, or `d <= −Cs/2`             | `Occup0`         |
+//! | unknown  | `d >= Cs/2`                          | `0.5`            |
+//!
+//! **Choice where Eq. 2 overlaps.** When `S = r` and `|d| < Cs/2` both the
+//! occupied and the free rows match. `S = r` is how the sensor says "no
+//! echo": nothing was detected anywhere in the cone, so the cell is **free**.
+//! Every reading `S >= r` is treated as no echo, and then every cell of the
+//! pattern is free (the whole cone, including the band at distance `r`).
+//!
+//! **Readings below the minimum range** follow the sensor's
+//! [`BelowMinRange`] policy: ignored by default, or used as an echo.
+//!
+//! In the update loop the tests are done on squared distances, `Dc²` against
+//! `(S ∓ Cs/2)²`, so no square root is taken per cell; [`Bands`] is that form
+//! and is tested against [`classify`] here.
+
+use crate::{BelowMinRange, Error, FieldOfView};
+
+/// The three categories of Eq. 2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Class {
+    /// The reading's obstacle may be in this cell.
+    Occupied,
+    /// The beam passed through this cell.
+    Free,
+    /// The cell is beyond the obstacle; the reading says nothing about it.
+    Unknown,
+}
+
+/// What a raw range reading means for a given field of view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reading {
+    /// An echo at this distance, metres (`min_range <= S < r`, or shorter
+    /// under [`BelowMinRange::Echo`]).
+    Echo(f32),
+    /// No echo (`S >= r`): the whole cone is free.
+    NoEcho,
+    /// Below the minimum range and ignored ([`BelowMinRange::Ignore`]).
+    Ignored,
+}
+
+impl Reading {
+    /// Interpret a raw reading `s` (metres) for the field of view `fov`.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for NaN or ±∞ (report "no echo" as any finite
+    /// value `>= r`), [`Error::NegativeRange`] for `s < 0`.
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{FieldOfView, Reading};
+    /// let f = FieldOfView::POLAROID_6500;
+    /// assert_eq!(Reading::new(1.2, &f), Ok(Reading::Echo(1.2)));
+    /// assert_eq!(Reading::new(2.0, &f), Ok(Reading::NoEcho));
+    /// assert_eq!(Reading::new(0.3, &f), Ok(Reading::Ignored));
+    /// assert!(Reading::new(-0.1, &f).is_err());
+    /// ```
+    pub fn new(s: f32, fov: &FieldOfView) -> Result<Self, Error> {
+        if !s.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        if s < 0.0 {
+            return Err(Error::NegativeRange);
+        }
+        Ok(if s >= fov.max_range() {
+            Reading::NoEcho
+        } else if s < fov.min_range() {
+            match fov.below_min_range() {
+                BelowMinRange::Ignore => Reading::Ignored,
+                BelowMinRange::Echo => Reading::Echo(s),
+            }
+        } else {
+            Reading::Echo(s)
+        })
+    }
+}
+
+/// Eq. 2: the class of a cell whose centre is `dc` metres from the sensor.
+///
+/// # Examples
+/// ```
+/// use cpm::{classify, Class, Reading};
+/// let cs = 0.1;
+/// assert_eq!(classify(1.0, Reading::Echo(1.02), cs), Class::Occupied);
+/// assert_eq!(classify(0.5, Reading::Echo(1.0), cs), Class::Free);
+/// assert_eq!(classify(1.5, Reading::Echo(1.0), cs), Class::Unknown);
+/// assert_eq!(classify(1.98, Reading::NoEcho, cs), Class::Free);
+/// ```
+pub fn classify(dc: f32, reading: Reading, cell_size: f32) -> Class {
+    let s = match reading {
+        Reading::Echo(s) => s,
+        Reading::NoEcho => return Class::Free,
+        Reading::Ignored => return Class::Unknown,
+    };
+    let d = dc - s;
+    let half = 0.5 * cell_size;
+    if d.abs() < half {
+        Class::Occupied
+    } else if d < 0.0 {
+        Class::Free
+    } else {
+        Class::Unknown
+    }
+}
+
+/// Eq. 3: the occupancy value of a cell of class `class` whose a-priori
+/// value (Eq. 1) is `occup0`.
+///
+/// # Examples
+/// ```
+/// use cpm::{occupancy, Class};
+/// assert_eq!(occupancy(Class::Free, 0.1), 0.1);
+/// assert_eq!(occupancy(Class::Occupied, 0.1), 0.9);
+/// assert_eq!(occupancy(Class::Unknown, 0.1), 0.5);
+/// ```
+pub fn occupancy(class: Class, occup0: f32) -> f32 {
+    match class {
+        Class::Free => occup0,
+        Class::Unknown => 0.5,
+        Class::Occupied => 1.0 - occup0,
+    }
+}
+
+/// Eq. 2 on squared distances, for the update loop.
+///
+/// A cell with `Dc² <= free` is free, else with `Dc² < occupied` it is
+/// occupied, else unknown. In log-odds Eq. 3 is then `+l0`, `−l0` or `0` for
+/// a pattern value `l0 = ln(Occup0 / (1 − Occup0))`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Bands {
+    pub(crate) free: f32,
+    pub(crate) occupied: f32,
+}
+
+impl Bands {
+    /// The bands of a reading. `None` for [`Reading::Ignored`].
+    pub(crate) fn new(reading: Reading, cell_size: f32) -> Option<Self> {
+        let half = 0.5 * cell_size;
+        match reading {
+            Reading::NoEcho => Some(Bands {
+                free: f32::INFINITY,
+                occupied: f32::INFINITY,
+            }),
+            Reading::Ignored => None,
+            Reading::Echo(s) => {
+                let near = s - half;
+                let far = s + half;
+                Some(Bands {
+                    // d <= -Cs/2 ⇔ Dc <= S - Cs/2: impossible when S < Cs/2.
+                    free: if near >= 0.0 { near * near } else { -1.0 },
+                    occupied: far * far,
+                })
+            }
+        }
+    }
+
+    /// Eq. 2 and 3 in log-odds for a cell at squared distance `d2` whose
+    /// pattern value is `l0`.
+    #[inline(always)]
+    pub(crate) fn log_odds(&self, d2: f32, l0: f32) -> f32 {
+        if d2 <= self.free {
+            l0
+        } else if d2 < self.occupied {
+            -l0
+        } else {
+            0.0
+        }
+    }
+
+    /// The largest distance at which a cell can be free or occupied.
+    pub(crate) fn reach(&self) -> f32 {
+        libm::sqrtf(self.occupied)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CS: f32 = 0.1;
+
+    /// Eq. 2: (Dc, reading, expected class), with `Cs = 1/8` so that the band
+    /// edges are exact in f32.
+    #[test]
+    fn eq2_table() {
+        let cs = 0.125;
+        let e = Reading::Echo(1.0);
+        let table = [
+            (1.0, e, Class::Occupied),
+            (1.0624, e, Class::Occupied),
+            (0.9376, e, Class::Occupied),
+            (1.0625, e, Class::Unknown), // d = Cs/2: unknown (d >= Cs/2)
+            (0.9375, e, Class::Free),    // d = -Cs/2: free (d <= -Cs/2)
+            (0.2, e, Class::Free),
+            (1.7, e, Class::Unknown),
+            (0.0, Reading::Echo(0.02), Class::Occupied),
+            (1.99, Reading::NoEcho, Class::Free), // overlap of Eq. 2: free
+            (2.0, Reading::NoEcho, Class::Free),
+            (0.7, Reading::Ignored, Class::Unknown),
+        ];
+        for (dc, r, want) in table {
+            assert_eq!(classify(dc, r, cs), want, "Dc={dc} {r:?}");
+            // The squared form agrees, ties included.
+            let l0 = -1.0;
+            let b = Bands::new(r, cs).map_or(0.0, |b| b.log_odds(dc * dc, l0));
+            assert_eq!(b, occupancy_log_odds(want, l0), "bands Dc={dc} {r:?}");
+        }
+    }
+
+    /// Eq. 3: (class, Occup0, expected).
+    #[test]
+    fn eq3_table() {
+        let table = [
+            (Class::Free, 0.0, 0.0),
+            (Class::Free, 0.3, 0.3),
+            (Class::Occupied, 0.0, 1.0),
+            (Class::Occupied, 0.3, 0.7),
+            (Class::Unknown, 0.0, 0.5),
+            (Class::Unknown, 0.3, 0.5),
+            (Class::Free, 0.5, 0.5),
+            (Class::Occupied, 0.5, 0.5),
+        ];
+        for (c, o, want) in table {
+            assert_eq!(occupancy(c, o), want);
+        }
+    }
+
+    #[test]
+    fn reading_interpretation() {
+        let f = FieldOfView::POLAROID_6500;
+        assert_eq!(Reading::new(2.5, &f), Ok(Reading::NoEcho));
+        assert_eq!(Reading::new(0.5, &f), Ok(Reading::Echo(0.5)));
+        assert_eq!(Reading::new(0.0, &f), Ok(Reading::Ignored));
+        assert_eq!(Reading::new(f32::INFINITY, &f), Err(Error::NonFinite));
+        assert_eq!(Reading::new(f32::NAN, &f), Err(Error::NonFinite));
+        assert_eq!(Reading::new(-0.0, &f), Ok(Reading::Ignored));
+        assert_eq!(Reading::new(-1e-9, &f), Err(Error::NegativeRange));
+        let g = f.with_below_min_range(BelowMinRange::Echo);
+        assert_eq!(Reading::new(0.3, &g), Ok(Reading::Echo(0.3)));
+    }
+
+    fn occupancy_log_odds(c: Class, l0: f32) -> f32 {
+        match c {
+            Class::Free => l0,
+            Class::Occupied => -l0,
+            Class::Unknown => 0.0,
+        }
+    }
+
+    /// The squared-distance form agrees with Eq. 2 away from f32 ties.
+    #[test]
+    fn bands_agree_with_classify() {
+        let l0 = -2.0;
+        for s in [0.0f32, 0.03, 0.05, 0.5, 1.0, 1.37] {
+            for reading in [Reading::Echo(s), Reading::NoEcho] {
+                let b = Bands::new(reading, CS).unwrap();
+                for k in 0..400 {
+                    let dc = k as f32 * 0.00517;
+                    let want = occupancy_log_odds(classify(dc, reading, CS), l0);
+                    // Skip the measure-zero f32 ties on band edges.
+                    if let Reading::Echo(s) = reading {
+                        if ((dc - s).abs() - 0.5 * CS).abs() < 1e-5 {
+                            continue;
+                        }
+                    }
+                    assert_eq!(b.log_odds(dc * dc, l0), want, "S={s} Dc={dc}");
+                }
+            }
+        }
+        assert_eq!(Bands::new(Reading::Ignored, CS), None);
+    }
+}

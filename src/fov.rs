@@ -1,0 +1,163 @@
+//! The sensor's field of view (paper §3.1, Fig. 2): maximum range `r`,
+//! perception angle `alpha`, and the range below which readings are not
+//! trusted.
+
+use crate::Error;
+
+/// What to do with a reading below the sensor's minimum reliable range.
+///
+/// A Polaroid 6500 sonar rings for a while after it fires, so echoes closer
+/// than about 0.5 m are unreliable; a short IR sensor or a laser has a dead zone
+/// of its own. The default is [`BelowMinRange::Ignore`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BelowMinRange {
+    /// Drop the reading: the map is not changed and the update reports
+    /// [`crate::Outcome::BelowMinRange`]. Safe for mapping: an unreliable
+    /// reading adds no evidence either way.
+    #[default]
+    Ignore,
+    /// Use the reading as an echo at the measured distance. Conservative for
+    /// obstacle avoidance: something close is marked occupied even if its
+    /// distance is uncertain.
+    Echo,
+}
+
+/// A range sensor's field of view: the circular sector of radius
+/// `max_range` and opening angle `angle`, centred on the sensor's axis.
+///
+/// Sonar, laser and IR sensors differ only in these numbers. 16 bytes.
+///
+/// # Examples
+/// ```
+/// use cpm::FieldOfView;
+/// let sonar = FieldOfView::POLAROID_6500;
+/// assert_eq!(sonar.max_range(), 2.0);
+/// assert!((sonar.angle().to_degrees() - 20.0).abs() < 1e-5);
+/// // A narrow laser beam: 10 m, 1 degree, reliable from 5 cm.
+/// const LASER: FieldOfView = match FieldOfView::new(10.0, 1.0f32.to_radians(), 0.05) {
+///     Ok(f) => f,
+///     Err(_) => panic!("invalid field of view"),
+/// };
+/// assert!(FieldOfView::new(-1.0, 0.3, 0.0).is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldOfView {
+    max_range: f32,
+    angle: f32,
+    min_range: f32,
+    below_min: BelowMinRange,
+}
+
+impl FieldOfView {
+    /// The (invalid) field of view of an empty pattern.
+    pub(crate) const EMPTY: FieldOfView = FieldOfView {
+        max_range: 0.0,
+        angle: 0.0,
+        min_range: 0.0,
+        below_min: BelowMinRange::Ignore,
+    };
+
+    /// The paper's sonar (Polaroid 6500 series): 2 m, 20°, reliable from 0.5 m.
+    pub const POLAROID_6500: FieldOfView = FieldOfView {
+        max_range: 2.0,
+        angle: 20.0f32.to_radians(),
+        min_range: 0.5,
+        below_min: BelowMinRange::Ignore,
+    };
+
+    /// A field of view of `max_range` metres and perception angle `angle`
+    /// radians, trusting readings from `min_range` metres.
+    ///
+    /// # Errors
+    /// - [`Error::NonFinite`] if any argument is NaN or infinite;
+    /// - [`Error::NonPositiveLength`] if `max_range <= 0`;
+    /// - [`Error::InvalidAngle`] unless `0 < angle <= π`: a wider sector is not
+    ///   convex, and no single range sensor sees behind itself;
+    /// - [`Error::InvalidMinRange`] unless `0 <= min_range < max_range`.
+    pub const fn new(max_range: f32, angle: f32, min_range: f32) -> Result<Self, Error> {
+        if !max_range.is_finite() || !angle.is_finite() || !min_range.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        if max_range <= 0.0 {
+            return Err(Error::NonPositiveLength);
+        }
+        if angle <= 0.0 || angle > core::f32::consts::PI {
+            return Err(Error::InvalidAngle);
+        }
+        if min_range < 0.0 || min_range >= max_range {
+            return Err(Error::InvalidMinRange);
+        }
+        Ok(FieldOfView {
+            max_range,
+            angle,
+            min_range,
+            below_min: BelowMinRange::Ignore,
+        })
+    }
+
+    /// The same field of view with another policy for short readings.
+    pub const fn with_below_min_range(self, policy: BelowMinRange) -> Self {
+        FieldOfView {
+            below_min: policy,
+            ..self
+        }
+    }
+
+    /// Maximum range `r`, metres. A reading `>= r` means "no echo".
+    pub const fn max_range(&self) -> f32 {
+        self.max_range
+    }
+
+    /// Perception angle `alpha`, radians.
+    pub const fn angle(&self) -> f32 {
+        self.angle
+    }
+
+    /// Minimum reliable range, metres.
+    pub const fn min_range(&self) -> f32 {
+        self.min_range
+    }
+
+    /// The policy for readings below [`FieldOfView::min_range`].
+    pub const fn below_min_range(&self) -> BelowMinRange {
+        self.below_min
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f32::consts::PI;
+
+    #[test]
+    fn validation_table() {
+        let nan = f32::NAN;
+        let inf = f32::INFINITY;
+        let cases: [((f32, f32, f32), Result<(), Error>); 11] = [
+            ((2.0, 0.3, 0.5), Ok(())),
+            ((2.0, PI, 0.0), Ok(())),
+            ((nan, 0.3, 0.5), Err(Error::NonFinite)),
+            ((2.0, inf, 0.5), Err(Error::NonFinite)),
+            ((2.0, 0.3, nan), Err(Error::NonFinite)),
+            ((0.0, 0.3, 0.0), Err(Error::NonPositiveLength)),
+            ((-2.0, 0.3, 0.0), Err(Error::NonPositiveLength)),
+            ((2.0, 0.0, 0.5), Err(Error::InvalidAngle)),
+            ((2.0, 3.2, 0.5), Err(Error::InvalidAngle)),
+            ((2.0, 0.3, -0.1), Err(Error::InvalidMinRange)),
+            ((2.0, 0.3, 2.0), Err(Error::InvalidMinRange)),
+        ];
+        for ((r, a, m), want) in cases {
+            assert_eq!(FieldOfView::new(r, a, m).map(|_| ()), want, "{r} {a} {m}");
+        }
+    }
+
+    #[test]
+    fn paper_sonar() {
+        let s = FieldOfView::POLAROID_6500;
+        assert_eq!(FieldOfView::new(2.0, 20f32.to_radians(), 0.5), Ok(s));
+        assert_eq!(s.below_min_range(), BelowMinRange::Ignore);
+        let e = s.with_below_min_range(BelowMinRange::Echo);
+        assert_eq!(e.below_min_range(), BelowMinRange::Echo);
+        assert_eq!(e.max_range(), 2.0);
+    }
+}

@@ -1,0 +1,659 @@
+//! The global occupancy grid: storage, geometry and read access.
+//!
+//! Storage and geometry are kept apart:
+//!
+//! - [`Geometry`] says where the map is in the world (origin, cell size);
+//! - [`Grid<W, H>`] owns `W × H` cells plus a geometry and a [`Clamp`];
+//! - [`GridView`] / [`GridViewMut`] are size-erased views (slice + dimensions
+//!   + geometry) on which every algorithm is written, so the update and merge
+//!   code is compiled once however many grid sizes a firmware holds, and so a
+//!   map can live in any buffer — including a zeroed `static` in `.bss`
+//!   ([`GridViewMut::from_rows`]).
+//!
+//! **Cell representation.** A cell is one `f32` holding the log-odds
+//! `L = ln(p / (1 − p))` of its occupancy probability `p` (see
+//! [`crate::bayes`]): 4 bytes per cell, `0.0` = unknown, so all-zero memory is an
+//! unknown map; an update is one add and a clamp. Cells are row-major: cell
+//! `(ix, iy)` is at `iy * W + ix`, `ix` along world x, `iy` along world y, and
+//! covers `[x0 + ix·Cs, x0 + (ix+1)·Cs) × [y0 + iy·Cs, y0 + (iy+1)·Cs)`.
+//!
+//! Queries clamp what they read into the grid's bounds (a NaN reads as the
+//! lower bound), so even a buffer written by foreign code yields probabilities
+//! in the clamp interval. Each query is O(1): an index check and, for
+//! probabilities, one `expf`.
+
+use crate::{Clamp, Error, bayes};
+
+/// Largest width or height of a grid, in cells (2²⁴: cell indices stay exact
+/// in f32).
+pub const MAX_DIMENSION: usize = 1 << 24;
+
+/// Where a map lies in the world: its lower-left corner `(origin_x,
+/// origin_y)` in metres and its square cell size in metres. 12 bytes.
+///
+/// # Examples
+/// ```
+/// use cpm::Geometry;
+/// const G: Geometry = match Geometry::new(0.1, -3.2, -3.2) {
+///     Ok(g) => g,
+///     Err(_) => panic!("invalid geometry"),
+/// };
+/// assert_eq!(G.cell_size(), 0.1);
+/// assert!(Geometry::new(0.0, 0.0, 0.0).is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Geometry {
+    cell_size: f32,
+    origin_x: f32,
+    origin_y: f32,
+}
+
+impl Geometry {
+    /// A geometry with cells of `cell_size` metres and the map's lower-left
+    /// corner at `(origin_x, origin_y)`.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for NaN or ±∞, [`Error::NonPositiveLength`] for
+    /// `cell_size <= 0`.
+    pub const fn new(cell_size: f32, origin_x: f32, origin_y: f32) -> Result<Self, Error> {
+        if !cell_size.is_finite() || !origin_x.is_finite() || !origin_y.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        if cell_size <= 0.0 {
+            return Err(Error::NonPositiveLength);
+        }
+        Ok(Geometry {
+            cell_size,
+            origin_x,
+            origin_y,
+        })
+    }
+
+    /// Cell size `Cs`, metres.
+    pub const fn cell_size(&self) -> f32 {
+        self.cell_size
+    }
+
+    /// World x of the map's lower-left corner, metres.
+    pub const fn origin_x(&self) -> f32 {
+        self.origin_x
+    }
+
+    /// World y of the map's lower-left corner, metres.
+    pub const fn origin_y(&self) -> f32 {
+        self.origin_y
+    }
+}
+
+/// Counts of cells by class, for thresholds given to [`GridView::counts`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counts {
+    /// Cells with `p >= occupied_at`.
+    pub occupied: usize,
+    /// Cells with `p <= free_at`.
+    pub free: usize,
+    /// The rest.
+    pub unknown: usize,
+}
+
+/// Dimensions, geometry and clamp of a grid: everything but the cells.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Layout {
+    pub(crate) width: usize,
+    pub(crate) height: usize,
+    pub(crate) geometry: Geometry,
+    pub(crate) clamp: Clamp,
+}
+
+impl Layout {
+    fn index(&self, ix: usize, iy: usize) -> Option<usize> {
+        if ix < self.width && iy < self.height {
+            Some(iy * self.width + ix)
+        } else {
+            None
+        }
+    }
+
+    /// The cell containing world point `(x, y)`.
+    pub(crate) fn cell_of(&self, x: f32, y: f32) -> Option<(usize, usize)> {
+        let g = &self.geometry;
+        let fx = (x - g.origin_x) / g.cell_size;
+        let fy = (y - g.origin_y) / g.cell_size;
+        // NaN fails both comparisons; the upper test keeps the cast exact.
+        if fx >= 0.0 && fy >= 0.0 && fx < self.width as f32 && fy < self.height as f32 {
+            let (ix, iy) = (fx as usize, fy as usize);
+            // f32 rounding can put a point a hair below the top edge in the
+            // last cell + 1; the index check catches it.
+            self.index(ix, iy).map(|_| (ix, iy))
+        } else {
+            None
+        }
+    }
+
+    fn same_as(&self, other: &Layout) -> bool {
+        self.width == other.width && self.height == other.height && self.geometry == other.geometry
+    }
+}
+
+/// A read-only, size-erased view of a grid. 32 bytes on a 32-bit target.
+#[derive(Debug, Clone, Copy)]
+pub struct GridView<'a> {
+    layout: Layout,
+    cells: &'a [f32],
+}
+
+/// A mutable, size-erased view of a grid: what updates, rigs and merges
+/// write through.
+#[derive(Debug)]
+pub struct GridViewMut<'a> {
+    layout: Layout,
+    cells: &'a mut [f32],
+}
+
+/// Anything that can lend a read-only grid view.
+pub trait AsGrid {
+    /// The view.
+    fn as_grid(&self) -> GridView<'_>;
+}
+
+/// Anything that can lend a mutable grid view.
+pub trait AsGridMut: AsGrid {
+    /// The view.
+    fn as_grid_mut(&mut self) -> GridViewMut<'_>;
+}
+
+/// A `W × H` occupancy grid that owns its cells (`4·W·H + 20` bytes).
+///
+/// `Grid::new` is a `const fn`, so a grid can be a `static`. Note that a
+/// `static Grid` is placed in `.data` (its initial bytes, though all cells are
+/// zero, sit in flash next to the non-zero geometry); for a map that costs RAM
+/// only, keep the cells in a zeroed `static [[f32; W]; H]`, which goes to
+/// `.bss`, and wrap it with [`GridViewMut::from_rows`] when you use it.
+///
+/// # Examples
+/// ```
+/// use cpm::{Geometry, Grid};
+/// const G: Geometry = match Geometry::new(0.1, 0.0, 0.0) { Ok(g) => g, Err(_) => panic!() };
+/// static EMPTY: Grid<16, 16> = Grid::new(G);
+/// let mut map: Grid<64, 64> = Grid::new(G);
+/// assert_eq!(map.probability(3, 4), Some(0.5));
+/// assert_eq!(map.probability_at(6.39, 0.0), Some(0.5));
+/// assert_eq!(map.probability_at(6.41, 0.0), None);
+/// assert_eq!(EMPTY.counts(0.65, 0.35).unwrap().unknown, 256);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Grid<const W: usize, const H: usize> {
+    geometry: Geometry,
+    clamp: Clamp,
+    cells: [[f32; W]; H],
+}
+
+impl<const W: usize, const H: usize> Grid<W, H> {
+    const CHECK: () = assert!(
+        W > 0 && H > 0 && W <= MAX_DIMENSION && H <= MAX_DIMENSION,
+        "grid dimensions must be in 1..=MAX_DIMENSION"
+    );
+
+    /// An unknown map (every cell 0.5) with the paper's clamp.
+    ///
+    /// Fails to compile for `W` or `H` of 0 or above [`MAX_DIMENSION`].
+    pub const fn new(geometry: Geometry) -> Self {
+        Self::with_clamp(geometry, Clamp::PAPER)
+    }
+
+    /// An unknown map with the given clamp bounds.
+    pub const fn with_clamp(geometry: Geometry, clamp: Clamp) -> Self {
+        let () = Self::CHECK;
+        Grid {
+            geometry,
+            clamp,
+            cells: [[0.0; W]; H],
+        }
+    }
+
+    /// A read-only view.
+    pub fn view(&self) -> GridView<'_> {
+        GridView {
+            layout: self.layout(),
+            cells: self.cells.as_flattened(),
+        }
+    }
+
+    /// A mutable view.
+    pub fn view_mut(&mut self) -> GridViewMut<'_> {
+        GridViewMut {
+            layout: self.layout(),
+            cells: self.cells.as_flattened_mut(),
+        }
+    }
+
+    fn layout(&self) -> Layout {
+        Layout {
+            width: W,
+            height: H,
+            geometry: self.geometry,
+            clamp: self.clamp,
+        }
+    }
+
+    /// See [`GridView::geometry`].
+    pub const fn geometry(&self) -> Geometry {
+        self.geometry
+    }
+
+    /// See [`GridView::clamp`].
+    pub const fn clamp(&self) -> Clamp {
+        self.clamp
+    }
+
+    /// See [`GridView::probability`].
+    pub fn probability(&self, ix: usize, iy: usize) -> Option<f32> {
+        self.view().probability(ix, iy)
+    }
+
+    /// See [`GridView::probability_at`].
+    pub fn probability_at(&self, x: f32, y: f32) -> Option<f32> {
+        self.view().probability_at(x, y)
+    }
+
+    /// See [`GridView::cell_of`].
+    pub fn cell_of(&self, x: f32, y: f32) -> Option<(usize, usize)> {
+        self.layout().cell_of(x, y)
+    }
+
+    /// See [`GridView::cell_center`].
+    pub fn cell_center(&self, ix: usize, iy: usize) -> Option<(f32, f32)> {
+        self.view().cell_center(ix, iy)
+    }
+
+    /// See [`GridView::counts`].
+    pub fn counts(&self, occupied_at: f32, free_at: f32) -> Result<Counts, Error> {
+        self.view().counts(occupied_at, free_at)
+    }
+
+    /// The cells' log-odds, row-major, `W·H` values. See [`GridView::cells`].
+    pub fn cells(&self) -> &[f32] {
+        self.cells.as_flattened()
+    }
+
+    /// Apply one reading; see [`GridViewMut::update`].
+    ///
+    /// # Errors
+    /// As [`GridViewMut::update`]; the map is unchanged on error.
+    pub fn update<const N: usize>(
+        &mut self,
+        pattern: &crate::Pattern<N>,
+        sensor: crate::Pose,
+        reading: f32,
+    ) -> Result<crate::Update, Error> {
+        self.view_mut().update(pattern, sensor, reading)
+    }
+
+    /// Eq. 6; see [`GridViewMut::merge`].
+    ///
+    /// # Errors
+    /// As [`GridViewMut::merge`]; the map is unchanged on error.
+    pub fn merge<G: AsGrid + ?Sized>(&mut self, other: &G) -> Result<(), Error> {
+        self.view_mut().merge(other)
+    }
+
+    /// Eq. 6 on a window; see [`GridViewMut::merge_window`].
+    ///
+    /// # Errors
+    /// As [`GridViewMut::merge_window`]; the map is unchanged on error.
+    pub fn merge_window<G: AsGrid + ?Sized>(
+        &mut self,
+        window: &G,
+        offset_x: usize,
+        offset_y: usize,
+    ) -> Result<(), Error> {
+        self.view_mut().merge_window(window, offset_x, offset_y)
+    }
+
+    /// Every cell back to unknown.
+    pub fn clear(&mut self) {
+        self.view_mut().clear();
+    }
+
+    /// See [`GridView::iter`].
+    pub fn iter(&self) -> impl Iterator<Item = (usize, usize, f32)> + '_ {
+        self.view().into_iter_cells()
+    }
+}
+
+impl<const W: usize, const H: usize> AsGrid for Grid<W, H> {
+    fn as_grid(&self) -> GridView<'_> {
+        self.view()
+    }
+}
+
+impl<const W: usize, const H: usize> AsGridMut for Grid<W, H> {
+    fn as_grid_mut(&mut self) -> GridViewMut<'_> {
+        self.view_mut()
+    }
+}
+
+impl AsGrid for GridView<'_> {
+    fn as_grid(&self) -> GridView<'_> {
+        *self
+    }
+}
+
+impl AsGrid for GridViewMut<'_> {
+    fn as_grid(&self) -> GridView<'_> {
+        self.view()
+    }
+}
+
+impl AsGridMut for GridViewMut<'_> {
+    fn as_grid_mut(&mut self) -> GridViewMut<'_> {
+        GridViewMut {
+            layout: self.layout,
+            cells: self.cells,
+        }
+    }
+}
+
+impl<'a> GridView<'a> {
+    /// A view of a row-major buffer of log-odds `cells`, `width` per row.
+    ///
+    /// # Errors
+    /// [`Error::InvalidDimensions`] unless `cells.len() == width · height`
+    /// with both in `1..=MAX_DIMENSION`.
+    pub fn from_slice(
+        cells: &'a [f32],
+        width: usize,
+        height: usize,
+        geometry: Geometry,
+        clamp: Clamp,
+    ) -> Result<Self, Error> {
+        let layout = checked_layout(cells.len(), width, height, geometry, clamp)?;
+        Ok(GridView { layout, cells })
+    }
+
+    /// Width in cells.
+    pub fn width(&self) -> usize {
+        self.layout.width
+    }
+
+    /// Height in cells.
+    pub fn height(&self) -> usize {
+        self.layout.height
+    }
+
+    /// The map's place in the world.
+    pub fn geometry(&self) -> Geometry {
+        self.layout.geometry
+    }
+
+    /// The bounds cells are kept in.
+    pub fn clamp(&self) -> Clamp {
+        self.layout.clamp
+    }
+
+    pub(crate) fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Log-odds of cell `(ix, iy)`, clamped into the bounds; `None` off the
+    /// map.
+    pub fn log_odds(&self, ix: usize, iy: usize) -> Option<f32> {
+        let i = self.layout.index(ix, iy)?;
+        self.cells.get(i).map(|&l| self.layout.clamp.fuse(l, 0.0))
+    }
+
+    /// Occupancy probability of cell `(ix, iy)`; `None` off the map.
+    pub fn probability(&self, ix: usize, iy: usize) -> Option<f32> {
+        self.log_odds(ix, iy).map(bayes::probability)
+    }
+
+    /// The cell containing world point `(x, y)` metres; `None` off the map or
+    /// for NaN.
+    pub fn cell_of(&self, x: f32, y: f32) -> Option<(usize, usize)> {
+        self.layout.cell_of(x, y)
+    }
+
+    /// World coordinates of the centre of cell `(ix, iy)`; `None` off the map.
+    pub fn cell_center(&self, ix: usize, iy: usize) -> Option<(f32, f32)> {
+        self.layout.index(ix, iy)?;
+        let g = &self.layout.geometry;
+        Some((
+            g.origin_x + (ix as f32 + 0.5) * g.cell_size,
+            g.origin_y + (iy as f32 + 0.5) * g.cell_size,
+        ))
+    }
+
+    /// Occupancy probability at world point `(x, y)`; `None` off the map.
+    pub fn probability_at(&self, x: f32, y: f32) -> Option<f32> {
+        let (ix, iy) = self.cell_of(x, y)?;
+        self.probability(ix, iy)
+    }
+
+    /// The raw cells: log-odds (natural logarithm) of each cell's occupancy,
+    /// row-major, `width · height` values. `0.0` is unknown.
+    pub fn cells(&self) -> &'a [f32] {
+        self.cells
+    }
+
+    /// Every cell as `(ix, iy, probability)`, row by row from `(0, 0)`.
+    /// One `expf` per item.
+    pub fn iter(&self) -> impl Iterator<Item = (usize, usize, f32)> + 'a {
+        self.into_iter_cells()
+    }
+
+    fn into_iter_cells(self) -> impl Iterator<Item = (usize, usize, f32)> + 'a {
+        let w = self.layout.width;
+        let clamp = self.layout.clamp;
+        self.cells
+            .iter()
+            .enumerate()
+            .map(move |(i, &l)| (i % w, i / w, bayes::probability(clamp.fuse(l, 0.0))))
+    }
+
+    /// Counts of occupied (`p >= occupied_at`), free (`p <= free_at`) and
+    /// other cells. O(W·H) compares in log-odds, no `expf` per cell.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for NaN, [`Error::InvalidProbability`] unless
+    /// `0 <= free_at < occupied_at <= 1`.
+    pub fn counts(&self, occupied_at: f32, free_at: f32) -> Result<Counts, Error> {
+        let occ = bayes::log_odds(occupied_at)?;
+        let free = bayes::log_odds(free_at)?;
+        if free_at >= occupied_at {
+            return Err(Error::InvalidProbability);
+        }
+        let clamp = self.layout.clamp;
+        let mut c = Counts::default();
+        for &l in self.cells {
+            let l = clamp.fuse(l, 0.0);
+            if l >= occ {
+                c.occupied += 1;
+            } else if l <= free {
+                c.free += 1;
+            } else {
+                c.unknown += 1;
+            }
+        }
+        Ok(c)
+    }
+}
+
+impl<'a> GridViewMut<'a> {
+    /// A mutable view of `W × H` cells held elsewhere, typically a zeroed
+    /// `static [[f32; W]; H]` (which the linker puts in `.bss`: RAM, no
+    /// flash). A zeroed buffer is an unknown map. O(1): the contents are not
+    /// scanned; whatever they are, reads and updates clamp them into bounds.
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{Clamp, Geometry, GridViewMut};
+    /// let mut cells = [[0.0f32; 32]; 32];
+    /// let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+    /// let map = GridViewMut::from_rows(&mut cells, g, Clamp::PAPER);
+    /// assert_eq!(map.view().probability(31, 31), Some(0.5));
+    /// ```
+    pub fn from_rows<const W: usize, const H: usize>(
+        rows: &'a mut [[f32; W]; H],
+        geometry: Geometry,
+        clamp: Clamp,
+    ) -> Self {
+        let () = Grid::<W, H>::CHECK;
+        GridViewMut {
+            layout: Layout {
+                width: W,
+                height: H,
+                geometry,
+                clamp,
+            },
+            cells: rows.as_flattened_mut(),
+        }
+    }
+
+    /// A mutable view of a row-major buffer, as [`GridView::from_slice`].
+    ///
+    /// # Errors
+    /// [`Error::InvalidDimensions`] unless `cells.len() == width · height`.
+    pub fn from_slice(
+        cells: &'a mut [f32],
+        width: usize,
+        height: usize,
+        geometry: Geometry,
+        clamp: Clamp,
+    ) -> Result<Self, Error> {
+        let layout = checked_layout(cells.len(), width, height, geometry, clamp)?;
+        Ok(GridViewMut { layout, cells })
+    }
+
+    /// A read-only view of the same cells.
+    pub fn view(&self) -> GridView<'_> {
+        GridView {
+            layout: self.layout,
+            cells: self.cells,
+        }
+    }
+
+    pub(crate) fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    pub(crate) fn cells_mut(&mut self) -> &mut [f32] {
+        self.cells
+    }
+
+    /// Forget everything: every cell back to 0.5. O(W·H).
+    pub fn clear(&mut self) {
+        self.cells.fill(0.0);
+    }
+
+    pub(crate) fn same_layout(&self, other: &GridView<'_>) -> bool {
+        self.layout.same_as(other.layout())
+    }
+}
+
+fn checked_layout(
+    len: usize,
+    width: usize,
+    height: usize,
+    geometry: Geometry,
+    clamp: Clamp,
+) -> Result<Layout, Error> {
+    let ok = (1..=MAX_DIMENSION).contains(&width)
+        && (1..=MAX_DIMENSION).contains(&height)
+        && width.checked_mul(height) == Some(len);
+    if ok {
+        Ok(Layout {
+            width,
+            height,
+            geometry,
+            clamp,
+        })
+    } else {
+        Err(Error::InvalidDimensions)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn geo() -> Geometry {
+        Geometry::new(0.1, -1.0, 2.0).unwrap()
+    }
+
+    #[test]
+    fn world_cell_round_trip() {
+        let g: Grid<20, 10> = Grid::new(geo());
+        // (world point, expected cell)
+        let table = [
+            ((-1.0, 2.0), Some((0, 0))),
+            ((-0.95, 2.05), Some((0, 0))),
+            ((0.95, 2.95), Some((19, 9))),
+            ((1.0, 2.5), None),
+            ((0.0, 3.0), None),
+            ((-1.01, 2.5), None),
+            ((f32::NAN, 2.5), None),
+            ((f32::INFINITY, 2.5), None),
+        ];
+        for ((x, y), want) in table {
+            assert_eq!(g.cell_of(x, y), want, "({x}, {y})");
+        }
+        for (ix, iy) in [(0, 0), (7, 3), (19, 9)] {
+            let (x, y) = g.cell_center(ix, iy).unwrap();
+            assert_eq!(g.cell_of(x, y), Some((ix, iy)));
+        }
+        assert_eq!(g.cell_center(20, 0), None);
+    }
+
+    #[test]
+    fn zero_memory_is_unknown_and_iter_covers_all() {
+        let g: Grid<4, 3> = Grid::new(geo());
+        assert!(g.cells().iter().all(|&c| c == 0.0));
+        let cells: heapless::Vec<_, 12> = g.iter().collect();
+        assert_eq!(cells.len(), 12);
+        assert_eq!(cells[5], (1, 1, 0.5));
+        assert_eq!(
+            g.counts(0.65, 0.35),
+            Ok(Counts {
+                occupied: 0,
+                free: 0,
+                unknown: 12
+            })
+        );
+        assert_eq!(g.counts(0.3, 0.6), Err(Error::InvalidProbability));
+        assert_eq!(g.counts(f32::NAN, 0.6), Err(Error::NonFinite));
+    }
+
+    #[test]
+    fn counts_by_threshold() {
+        let mut cells = [0.0f32, 5.0, -5.0, 0.1, 100.0, f32::NAN];
+        let v = GridViewMut::from_slice(&mut cells, 3, 2, geo(), Clamp::PAPER).unwrap();
+        let c = v.view().counts(0.65, 0.35).unwrap();
+        // 5.0 and 100 (clamped) are occupied; -5 and NaN (read as the lower
+        // bound) are free; 0 and 0.1 unknown.
+        assert_eq!(
+            c,
+            Counts {
+                occupied: 2,
+                free: 2,
+                unknown: 2
+            }
+        );
+        let p = v.view().probability(1, 1).unwrap();
+        assert!((p - Clamp::PAPER.upper()).abs() < 1e-7);
+        assert!(v.view().probability(2, 1).unwrap() < 1e-5);
+    }
+
+    #[test]
+    fn slice_dimensions_are_checked() {
+        let mut cells = [0.0f32; 6];
+        assert!(GridViewMut::from_slice(&mut cells, 3, 2, geo(), Clamp::PAPER).is_ok());
+        assert_eq!(
+            GridView::from_slice(&cells, 4, 2, geo(), Clamp::PAPER).map(|_| ()),
+            Err(Error::InvalidDimensions)
+        );
+        assert_eq!(
+            GridView::from_slice(&[], 0, 0, geo(), Clamp::PAPER).map(|_| ()),
+            Err(Error::InvalidDimensions)
+        );
+    }
+}

@@ -1,0 +1,27 @@
+#![doc = include_str!("../README.md")]
+#![no_std]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+#![warn(rust_2018_idioms, trivial_casts, unused_qualifications)]
+
+pub mod area;
+pub mod bayes;
+pub mod classify;
+pub mod error;
+pub mod fov;
+pub mod grid;
+pub mod merge;
+pub mod pattern;
+pub mod pose;
+pub mod rig;
+pub mod update;
+
+pub use bayes::{Clamp, LOG_ODDS_LIMIT, PAPER_LOWER, bayes_update, log_odds, probability};
+pub use classify::{Class, Reading, classify, occupancy};
+pub use error::Error;
+pub use fov::{BelowMinRange, FieldOfView};
+pub use grid::{AsGrid, AsGridMut, Counts, Geometry, Grid, GridView, GridViewMut, MAX_DIMENSION};
+pub use pattern::{FRACTION_EPSILON, MAX_OVERSAMPLE, Pattern, occup0, pattern_capacity};
+pub use pose::Pose;
+pub use rig::{RC_TANK_MOUNTS, Rig, RigUpdate};
+pub use update::{Outcome, Update};

@@ -1,0 +1,178 @@
+//! Merging maps of different robots (Eq. 6).
+//!
+//! Eq. 6 is Eq. 5 applied to two maps: their odds multiply, so their log-odds
+//! add, cell by cell, and the result is clamped like an update. Unknown
+//! (`0.5`, log-odds `0`) is the identity. Away from the bounds the merge is
+//! commutative exactly (f32 addition is) and associative to f32 rounding;
+//! at the bounds, clamping after each merge makes the order matter (a cell
+//! saturated by one robot is pulled back by the next), exactly as with
+//! clamped Eq. 5 updates.
+//!
+//! Cost: one add and a clamp per cell of the smaller grid (`W·H` for a full
+//! merge), no `expf`/`logf`; the loops vectorise.
+//!
+//! Each merge counts the other map's evidence once more: merging the same
+//! robot map twice counts its readings twice. A team that exchanges maps
+//! repeatedly must merge only what is new (see the README).
+
+use crate::Error;
+use crate::grid::{AsGrid, GridViewMut};
+
+impl GridViewMut<'_> {
+    /// Fuse `other` into this map with Eq. 6. Both must have the same width,
+    /// height, cell size and origin. The result is clamped to this map's
+    /// bounds.
+    ///
+    /// # Errors
+    /// [`Error::GeometryMismatch`] if the grids differ; this map is unchanged.
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{Geometry, Grid};
+    /// let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+    /// let mut team: Grid<8, 8> = Grid::new(g);
+    /// let robot: Grid<8, 8> = Grid::new(g);
+    /// team.merge(&robot).unwrap(); // unknown is the identity
+    /// assert_eq!(team.probability(2, 2), Some(0.5));
+    /// let other: Grid<8, 4> = Grid::new(g);
+    /// assert!(team.merge(&other).is_err());
+    /// ```
+    pub fn merge<G: AsGrid + ?Sized>(&mut self, other: &G) -> Result<(), Error> {
+        let other = other.as_grid();
+        if !self.same_layout(&other) {
+            return Err(Error::GeometryMismatch);
+        }
+        let clamp = self.layout().clamp;
+        for (cell, &l) in self.cells_mut().iter_mut().zip(other.cells()) {
+            *cell = clamp.fuse(*cell, l);
+        }
+        Ok(())
+    }
+
+    /// Fuse a smaller `window` (a robot's local map) into this map with its
+    /// cell `(0, 0)` on this map's cell `(offset_x, offset_y)`. The cell
+    /// sizes must match; the window must lie wholly inside this map.
+    ///
+    /// # Errors
+    /// [`Error::CellSizeMismatch`] for different cell sizes,
+    /// [`Error::WindowOffMap`] if the window does not fit at that offset.
+    /// This map is unchanged on error.
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{Geometry, Grid};
+    /// let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+    /// let mut team: Grid<16, 16> = Grid::new(g);
+    /// let local: Grid<4, 4> = Grid::new(g);
+    /// assert!(team.merge_window(&local, 12, 0).is_ok());
+    /// assert!(team.merge_window(&local, 13, 0).is_err());
+    /// ```
+    pub fn merge_window<G: AsGrid + ?Sized>(
+        &mut self,
+        window: &G,
+        offset_x: usize,
+        offset_y: usize,
+    ) -> Result<(), Error> {
+        let window = window.as_grid();
+        let layout = *self.layout();
+        if window.geometry().cell_size() != layout.geometry.cell_size() {
+            return Err(Error::CellSizeMismatch);
+        }
+        let fits = |offset: usize, len: usize, room: usize| {
+            offset.checked_add(len).is_some_and(|end| end <= room)
+        };
+        if !fits(offset_x, window.width(), layout.width)
+            || !fits(offset_y, window.height(), layout.height)
+        {
+            return Err(Error::WindowOffMap);
+        }
+        let clamp = layout.clamp;
+        let cells = self.cells_mut();
+        for (wy, src) in window.cells().chunks_exact(window.width()).enumerate() {
+            let start = (offset_y + wy) * layout.width + offset_x;
+            if let Some(dst) = cells.get_mut(start..start + src.len()) {
+                for (cell, &l) in dst.iter_mut().zip(src) {
+                    *cell = clamp.fuse(*cell, l);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Clamp, Error, Geometry, GridViewMut, log_odds, probability};
+
+    fn geo() -> Geometry {
+        Geometry::new(0.1, 0.0, 0.0).unwrap()
+    }
+
+    /// Eq. 6 cell by cell: (robot 1, robot 2, merged).
+    #[test]
+    fn eq6_table() {
+        let table: [(f32, f32, f32); 6] = [
+            (0.5, 0.5, 0.5),
+            (0.5, 0.8, 0.8),
+            (0.75, 0.75, 0.9),
+            (0.75, 0.25, 0.5),
+            (0.9, 0.1, 0.5),
+            (0.2, 0.2, 1.0 / 17.0), // odds 1/4 · 1/4
+        ];
+        let mut a: [f32; 6] = [0.0; 6];
+        let mut b: [f32; 6] = [0.0; 6];
+        for (k, (p, q, _)) in table.iter().enumerate() {
+            a[k] = log_odds(*p).unwrap();
+            b[k] = log_odds(*q).unwrap();
+        }
+        let other = GridViewMut::from_slice(&mut b, 3, 2, geo(), Clamp::PAPER).unwrap();
+        let mut map = GridViewMut::from_slice(&mut a, 3, 2, geo(), Clamp::PAPER).unwrap();
+        map.merge(&other).unwrap();
+        for (k, (_, _, want)) in table.iter().enumerate() {
+            let got = probability(map.view().cells()[k]);
+            assert!((got - want).abs() < 1e-6, "{k}: {got} != {want}");
+        }
+    }
+
+    #[test]
+    fn merge_clamps_and_checks_geometry() {
+        let hi = Clamp::PAPER.upper_log_odds();
+        let mut a = [hi; 4];
+        let mut b = [hi; 4];
+        let mut map = GridViewMut::from_slice(&mut a, 2, 2, geo(), Clamp::PAPER).unwrap();
+        let other = GridViewMut::from_slice(&mut b, 2, 2, geo(), Clamp::PAPER).unwrap();
+        map.merge(&other).unwrap();
+        assert!(map.view().cells().iter().all(|&l| l == hi));
+        let moved = Geometry::new(0.1, 0.05, 0.0).unwrap();
+        let mut c = [0.0; 4];
+        let shifted = GridViewMut::from_slice(&mut c, 2, 2, moved, Clamp::PAPER).unwrap();
+        assert_eq!(map.merge(&shifted), Err(Error::GeometryMismatch));
+    }
+
+    #[test]
+    fn window_lands_at_its_offset() {
+        let mut big = [0.0f32; 5 * 4];
+        let mut small = [1.0f32, 2.0, 3.0, 4.0];
+        let window = GridViewMut::from_slice(&mut small, 2, 2, geo(), Clamp::PAPER).unwrap();
+        let mut map = GridViewMut::from_slice(&mut big, 5, 4, geo(), Clamp::PAPER).unwrap();
+        map.merge_window(&window, 3, 2).unwrap();
+        let cells = map.view().cells();
+        let nonzero: heapless::Vec<(usize, f32), 20> = cells
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|&(_, l)| l != 0.0)
+            .collect();
+        assert_eq!(&nonzero[..], &[(13, 1.0), (14, 2.0), (18, 3.0), (19, 4.0)]);
+        assert_eq!(map.merge_window(&window, 4, 0), Err(Error::WindowOffMap));
+        assert_eq!(map.merge_window(&window, 0, 3), Err(Error::WindowOffMap));
+        assert_eq!(
+            map.merge_window(&window, usize::MAX, 0),
+            Err(Error::WindowOffMap)
+        );
+        let coarse = Geometry::new(0.2, 0.0, 0.0).unwrap();
+        let mut d = [0.0f32; 4];
+        let w2 = GridViewMut::from_slice(&mut d, 2, 2, coarse, Clamp::PAPER).unwrap();
+        assert_eq!(map.merge_window(&w2, 0, 0), Err(Error::CellSizeMismatch));
+    }
+}

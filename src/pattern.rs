@@ -1,0 +1,481 @@
+//! The Sensor Occupancy Pattern (SOP, paper §3.1, Fig. 2): the a-priori
+//! occupancy `Occup0` of the cells around a sensor, computed once per sensor
+//! type and cell size.
+//!
+//! Eq. 1: `Occup0(s, c) = ½ · (1 − Area(FOV ∩ c) / Area(c))`, with the area of
+//! the cone ∩ square computed exactly ([`crate::area`]).
+//!
+//! **Layout.** The pattern is a table over a lattice in the sensor's frame
+//! (x along the sensor's axis, sensor at the origin) with spacing
+//! `h = Cs / K`, `K` the *oversampling* factor. Entry `(i, j)` holds Eq. 1 for
+//! the `Cs × Cs` cell centred at lattice point `(i·h, j·h)`. With `K = 1` the
+//! lattice points are the centres of the paper's sensor-frame cells, the
+//! sensor sitting at the centre of cell `(0, 0)`: the table *is* the paper's
+//! SOP. The cone is symmetric about its axis, so only rows `j >= 0` are
+//! stored, which halves the memory.
+//!
+//! Each entry is stored as log-odds `l0 = ln(Occup0 / (1 − Occup0))` (`<= 0`;
+//! `Occup0 = 0`, a cell wholly inside the cone, is stored as
+//! `−`[`crate::LOG_ODDS_LIMIT`]), so Eq. 3 needs no logarithm per reading:
+//! free is `+l0`, occupied `−l0`, unknown `0`.
+//!
+//! **Placing the pattern in the world** (the paper's "simple interpolation
+//! scheme"): each global cell centre is transformed into the sensor's frame
+//! and takes the value of the *nearest* lattice entry (nearest-neighbour
+//! interpolation). Nearest-neighbour keeps a reading's per-cell work to one
+//! table load with no logarithm or division. Its error, measured in
+//! `tests/placement.rs` against Eq. 1 evaluated exactly for the rotated global
+//! cell, is documented in the README; a larger `K` reduces it at `K²` times
+//! the memory.
+//!
+//! Cost: building takes one exact area per entry (about 60 flops and a few
+//! `atan2f`) — done once. Memory: `4 · capacity` bytes of values plus a
+//! 48-byte header; [`pattern_capacity`] gives the entries needed.
+
+use crate::area::{Rect, Sector};
+use crate::bayes::log_odds_unchecked;
+use crate::{Error, FieldOfView};
+
+/// Largest oversampling factor `K` accepted by [`Pattern::build`].
+pub const MAX_OVERSAMPLE: u32 = 8;
+
+/// An upper bound of `sin x` for `0 <= x <= π/2`, usable in `const fn`:
+/// the Taylor polynomial to x⁵ (which bounds `sin` from above there), times
+/// `1 + 1e-6` to cover f32 rounding.
+const fn sin_upper(x: f32) -> f32 {
+    let x2 = x * x;
+    x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)) * (1.0 + 1e-6)
+}
+
+/// The largest integer strictly below `x`, for `0 < x < 1e7` (`ceil(x) − 1`
+/// in a `const fn`).
+const fn last_below(x: f32) -> usize {
+    let t = x as usize;
+    if t as f32 == x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// `(i_min, cols, rows)` of the table, or `None` for invalid input.
+const fn table_shape(
+    fov: &FieldOfView,
+    cell_size: f32,
+    oversample: u32,
+) -> Option<(i32, usize, usize)> {
+    if !cell_size.is_finite() || cell_size <= 0.0 || oversample == 0 || oversample > MAX_OVERSAMPLE
+    {
+        return None;
+    }
+    let k = oversample as f32;
+    let per_metre = k / cell_size;
+    // Lattice columns i with i·h in (−Cs/2, r + Cs/2): the cone has u >= 0.
+    let i_min = -(((oversample - 1) / 2) as i32);
+    let i_end = fov.max_range() * per_metre + 0.5 * k;
+    let v_max = fov.max_range() * sin_upper(0.5 * fov.angle());
+    let j_end = v_max * per_metre + 0.5 * k;
+    if !(i_end < 1.0e7 && j_end < 1.0e7) {
+        return None;
+    }
+    let cols = (last_below(i_end) as i32 - i_min + 1) as usize;
+    let rows = last_below(j_end) + 1;
+    Some((i_min, cols, rows))
+}
+
+/// Entries a pattern needs for `fov` at `cell_size` metres and oversampling
+/// `oversample` (`K`); `usize::MAX` for invalid arguments (which
+/// [`Pattern::build`] reports as a typed error).
+///
+/// A `const fn`, so a buffer can be sized at compile time. The value is exact
+/// for the layout [`Pattern::build`] uses (the two compute the same shape).
+///
+/// # Examples
+/// ```
+/// use cpm::{pattern_capacity, FieldOfView, Pattern};
+/// const N: usize = pattern_capacity(&FieldOfView::POLAROID_6500, 0.1, 1);
+/// static SONAR: Pattern<N> = Pattern::empty();
+/// let p = Pattern::<N>::new(&FieldOfView::POLAROID_6500, 0.1, 1).unwrap();
+/// assert_eq!(p.len(), N);
+/// ```
+pub const fn pattern_capacity(fov: &FieldOfView, cell_size: f32, oversample: u32) -> usize {
+    match table_shape(fov, cell_size, oversample) {
+        Some((_, cols, rows)) => cols.saturating_mul(rows),
+        None => usize::MAX,
+    }
+}
+
+/// The header of a pattern: everything but the values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Meta {
+    pub(crate) fov: FieldOfView,
+    pub(crate) cell_size: f32,
+    pub(crate) oversample: u32,
+    /// Lattice spacing `h` and its inverse.
+    pub(crate) spacing: f32,
+    inv_spacing: f32,
+    /// `0.5 − i_min`, added before flooring a column coordinate.
+    col_bias: f32,
+    cols_f: f32,
+    rows_f: f32,
+    cols: usize,
+    len: usize,
+}
+
+impl Meta {
+    const EMPTY: Meta = Meta {
+        fov: FieldOfView::EMPTY,
+        cell_size: 0.0,
+        oversample: 0,
+        spacing: 0.0,
+        inv_spacing: 0.0,
+        col_bias: 0.0,
+        cols_f: 0.0,
+        rows_f: 0.0,
+        cols: 0,
+        len: 0,
+    };
+}
+
+/// A size-erased, borrowed pattern: what rigs and updates hold.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PatternRef<'p> {
+    pub(crate) meta: &'p Meta,
+    values: &'p [f32],
+}
+
+impl PatternRef<'_> {
+    /// The pattern's log-odds `l0` at sensor-frame point `(u, v)`: the
+    /// nearest lattice entry, `0` (Occup0 = 0.5) outside the table.
+    #[inline(always)]
+    pub(crate) fn lookup(&self, u: f32, v: f32) -> f32 {
+        let m = self.meta;
+        let fi = u * m.inv_spacing + m.col_bias;
+        let fj = v.abs() * m.inv_spacing + 0.5;
+        // Also false for NaN. The bounds make both casts exact.
+        if fi >= 0.0 && fi < m.cols_f && fj < m.rows_f {
+            let idx = (fj as usize) * m.cols + fi as usize;
+            self.values.get(idx).copied().unwrap_or(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A sensor occupancy pattern in a fixed buffer of `N` entries
+/// (`4·N + 48` bytes).
+///
+/// # Examples
+/// ```
+/// use cpm::{pattern_capacity, FieldOfView, Pattern};
+/// let sonar = FieldOfView::POLAROID_6500;
+/// const N: usize = pattern_capacity(&FieldOfView::POLAROID_6500, 0.1, 1);
+/// let p: Pattern<N> = Pattern::new(&sonar, 0.1, 1).unwrap();
+/// // A cell on the axis 1 m out is wholly inside the cone: Occup0 = 0.
+/// assert_eq!(p.occup0(1.0, 0.0), 0.0);
+/// // Far off the axis it is outside: unknown.
+/// assert_eq!(p.occup0(1.0, 0.8), 0.5);
+/// // Too small a buffer is an error, not a truncation.
+/// assert!(Pattern::<16>::new(&sonar, 0.1, 1).is_err());
+/// ```
+#[derive(Debug, Clone)]
+pub struct Pattern<const N: usize> {
+    meta: Meta,
+    values: [f32; N],
+}
+
+impl<const N: usize> Pattern<N> {
+    /// An empty pattern: it matches no grid (its cell size is 0) and changes
+    /// nothing. All-zero, so a `static` of it costs no flash; fill it with
+    /// [`Pattern::build`].
+    pub const fn empty() -> Self {
+        Pattern {
+            meta: Meta::EMPTY,
+            values: [0.0; N],
+        }
+    }
+
+    /// Build the pattern of `fov` for cells of `cell_size` metres with
+    /// oversampling `K = oversample` (1 = the paper's SOP).
+    ///
+    /// Returns the pattern by value (`4·N + 48` bytes on the stack); for a
+    /// large pattern use [`Pattern::build`] on a `static` or boxed one.
+    ///
+    /// # Errors
+    /// As [`Pattern::build`].
+    pub fn new(fov: &FieldOfView, cell_size: f32, oversample: u32) -> Result<Self, Error> {
+        let mut p = Self::empty();
+        p.build(fov, cell_size, oversample)?;
+        Ok(p)
+    }
+
+    /// Compute the pattern in place. On error the pattern is unchanged.
+    ///
+    /// # Errors
+    /// - [`Error::NonFinite`] / [`Error::NonPositiveLength`] for a bad
+    ///   `cell_size`;
+    /// - [`Error::InvalidOversample`] unless `1 <= oversample <=`
+    ///   [`MAX_OVERSAMPLE`];
+    /// - [`Error::CapacityTooSmall`] if [`pattern_capacity`] exceeds `N`.
+    pub fn build(
+        &mut self,
+        fov: &FieldOfView,
+        cell_size: f32,
+        oversample: u32,
+    ) -> Result<(), Error> {
+        if !cell_size.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        if cell_size <= 0.0 {
+            return Err(Error::NonPositiveLength);
+        }
+        if oversample == 0 || oversample > MAX_OVERSAMPLE {
+            return Err(Error::InvalidOversample);
+        }
+        let Some((i_min, cols, rows)) = table_shape(fov, cell_size, oversample) else {
+            return Err(Error::CapacityTooSmall {
+                needed: usize::MAX,
+                capacity: N,
+            });
+        };
+        let needed = cols.saturating_mul(rows);
+        if needed > N {
+            return Err(Error::CapacityTooSmall {
+                needed,
+                capacity: N,
+            });
+        }
+        let spacing = cell_size / oversample as f32;
+        let sector = Sector::new(fov.max_range(), 0.0, fov.angle());
+        for (k, slot) in self.values.iter_mut().enumerate() {
+            *slot = if k < needed {
+                let i = i_min + (k % cols) as i32;
+                let j = k / cols;
+                let rect = Rect::square(i as f32 * spacing, j as f32 * spacing, cell_size);
+                // Divide by the rectangle's own (rounded) area so that a cell
+                // wholly inside the cone gets a fraction of exactly 1.
+                let fraction = sector.intersect_area(&rect) / rect.area();
+                log_odds_unchecked(occup0(snap(fraction)))
+            } else {
+                0.0
+            };
+        }
+        self.meta = Meta {
+            fov: *fov,
+            cell_size,
+            oversample,
+            spacing,
+            inv_spacing: 1.0 / spacing,
+            col_bias: 0.5 - i_min as f32,
+            cols_f: cols as f32,
+            rows_f: rows as f32,
+            cols,
+            len: needed,
+        };
+        Ok(())
+    }
+
+    pub(crate) fn as_ref(&self) -> PatternRef<'_> {
+        PatternRef {
+            meta: &self.meta,
+            values: self.values.get(..self.meta.len).unwrap_or(&[]),
+        }
+    }
+
+    /// The field of view the pattern was built for.
+    pub fn fov(&self) -> &FieldOfView {
+        &self.meta.fov
+    }
+
+    /// The cell size it was built for, metres (0 for an empty pattern).
+    pub fn cell_size(&self) -> f32 {
+        self.meta.cell_size
+    }
+
+    /// Its oversampling factor `K` (0 for an empty pattern).
+    pub fn oversample(&self) -> u32 {
+        self.meta.oversample
+    }
+
+    /// Entries in use.
+    pub fn len(&self) -> usize {
+        self.meta.len
+    }
+
+    /// Whether the pattern is empty (not built).
+    pub fn is_empty(&self) -> bool {
+        self.meta.len == 0
+    }
+
+    /// Entries the buffer holds, `N`.
+    pub const fn capacity(&self) -> usize {
+        N
+    }
+
+    /// Entries that overlap the field of view (`Occup0 < 0.5`): the paper's
+    /// SOP cells when `K = 1`.
+    pub fn cells_in_view(&self) -> usize {
+        self.as_ref().values.iter().filter(|&&l| l < 0.0).count()
+    }
+
+    /// `Occup0` (Eq. 1) at sensor-frame point `(u, v)` metres, as the update
+    /// uses it: the value of the nearest lattice entry, `0.5` outside.
+    pub fn occup0(&self, u: f32, v: f32) -> f32 {
+        crate::bayes::probability(self.as_ref().lookup(u, v))
+    }
+
+    /// The stored log-odds `l0` of entry `(i, j)` (`j >= 0` rows, `i` from
+    /// the first column), row-major; see the module docs.
+    pub fn values(&self) -> &[f32] {
+        self.as_ref().values
+    }
+}
+
+/// Covered fractions closer than this to 0 or 1 are f32 rounding noise of
+/// the exact area (its accuracy is about `1e-6` of a cell, see
+/// [`crate::area`]) and are snapped, so that the pattern has no entries with
+/// `Occup0 = 0.5 − 1e-7`-style phantom evidence.
+pub const FRACTION_EPSILON: f32 = 1e-5;
+
+fn snap(fraction: f32) -> f32 {
+    if fraction < FRACTION_EPSILON {
+        0.0
+    } else if fraction > 1.0 - FRACTION_EPSILON {
+        1.0
+    } else {
+        fraction
+    }
+}
+
+/// Eq. 1 from the covered fraction `f = Area(FOV ∩ c) / Area(c)`.
+///
+/// # Examples
+/// ```
+/// assert_eq!(cpm::occup0(0.0), 0.5);
+/// assert_eq!(cpm::occup0(1.0), 0.0);
+/// assert_eq!(cpm::occup0(0.5), 0.25);
+/// ```
+pub fn occup0(fraction: f32) -> f32 {
+    (0.5 * (1.0 - fraction)).max(0.0).min(0.5)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f32::consts::PI;
+
+    const SONAR: FieldOfView = FieldOfView::POLAROID_6500;
+
+    /// Eq. 1: (covered fraction, Occup0).
+    #[test]
+    fn eq1_table() {
+        for (f, want) in [
+            (0.0, 0.5),
+            (0.25, 0.375),
+            (0.5, 0.25),
+            (1.0, 0.0),
+            (1.0 + 1e-6, 0.0),
+            (-1e-6, 0.5),
+        ] {
+            assert_eq!(occup0(f), want, "{f}");
+        }
+    }
+
+    /// Eq. 1 on pattern entries whose overlap is known in closed form.
+    #[test]
+    fn eq1_on_known_cells() {
+        let p: Pattern<512> = Pattern::new(&SONAR, 0.1, 1).unwrap();
+        // Wholly inside: 0. Wholly outside (behind, beside, beyond): 0.5.
+        for (u, v, want) in [
+            (1.0, 0.0, 0.0),
+            (1.5, 0.1, 0.0),
+            (-0.5, 0.0, 0.5),
+            (0.5, 0.5, 0.5),
+            (2.2, 0.0, 0.5),
+        ] {
+            assert_eq!(p.occup0(u, v), want, "({u}, {v})");
+        }
+        // The cell at the apex, [-.05,.05]²: the part of the cone inside it is a
+        // sector of radius .05/cos(10°)... bounded by x <= .05: area is the
+        // triangle with apex angle 20° and depth 0.05: 0.05² tan(10°).
+        let covered = 0.05f32 * 0.05 * libm::tanf(10f32.to_radians());
+        let want = 0.5 * (1.0 - covered / 0.01);
+        assert!(
+            (p.occup0(0.0, 0.0) - want).abs() < 1e-5,
+            "{}",
+            p.occup0(0.0, 0.0)
+        );
+        // The cell astride the arc on the axis, centred at r: about half covered.
+        let o = p.occup0(2.0, 0.0);
+        assert!((o - 0.25).abs() < 0.01, "{o}");
+    }
+
+    #[test]
+    fn capacity_matches_build_and_symmetry() {
+        for (cs, k) in [(0.1, 1), (0.05, 1), (0.02, 1), (0.1, 2), (0.1, 3)] {
+            let n = pattern_capacity(&SONAR, cs, k);
+            let p: Pattern<20_000> = Pattern::new(&SONAR, cs, k).unwrap();
+            assert_eq!(p.len(), n, "cs={cs} K={k}");
+            // Symmetry: the value at -v is the value at v.
+            for (u, v) in [(1.0, 0.2), (1.7, 0.31), (0.6, 0.1)] {
+                assert_eq!(p.occup0(u, v), p.occup0(u, -v));
+            }
+            // No cell of the cone was cut off: the lattice row and column just
+            // past the table do not overlap the field of view.
+            let (i_min, cols, rows) = table_shape(&SONAR, cs, k).unwrap();
+            let h = cs / k as f32;
+            let sector = Sector::new(SONAR.max_range(), 0.0, SONAR.angle());
+            let area = |i: i32, j: usize| {
+                let a = sector.intersect_area(&Rect::square(i as f32 * h, j as f32 * h, cs));
+                snap(a / (cs * cs))
+            };
+            let i_end = i_min + cols as i32;
+            assert!(
+                (0..=rows).all(|j| area(i_end, j) == 0.0 && area(i_min - 1, j) == 0.0),
+                "column cut off"
+            );
+            assert!((i_min..=i_end).all(|i| area(i, rows) == 0.0), "row cut off");
+            // ... while the table's last column does (it is not oversized).
+            assert!((0..rows).any(|j| area(i_end - 1, j) > 0.0));
+        }
+    }
+
+    #[test]
+    fn build_errors_leave_the_pattern_unchanged() {
+        let mut p: Pattern<40> = Pattern::new(&SONAR, 0.2, 1).unwrap();
+        let before = p.clone();
+        assert_eq!(
+            p.build(&SONAR, 0.1, 1),
+            Err(Error::CapacityTooSmall {
+                needed: pattern_capacity(&SONAR, 0.1, 1),
+                capacity: 40
+            })
+        );
+        assert_eq!(p.build(&SONAR, f32::NAN, 1), Err(Error::NonFinite));
+        assert_eq!(p.build(&SONAR, -0.1, 1), Err(Error::NonPositiveLength));
+        assert_eq!(p.build(&SONAR, 0.1, 0), Err(Error::InvalidOversample));
+        assert_eq!(p.build(&SONAR, 0.1, 9), Err(Error::InvalidOversample));
+        assert_eq!(p.build(&SONAR, 1e-30, 1).map(|_| ()).is_err(), true);
+        assert_eq!(p.meta, before.meta);
+        assert_eq!(p.values, before.values);
+        assert_eq!(pattern_capacity(&SONAR, 0.0, 1), usize::MAX);
+    }
+
+    #[test]
+    fn half_disk_sensor_fits() {
+        let wide = FieldOfView::new(1.0, PI, 0.0).unwrap();
+        let n = pattern_capacity(&wide, 0.1, 1);
+        let p: Pattern<1024> = Pattern::new(&wide, 0.1, 1).unwrap();
+        assert_eq!(p.len(), n);
+        assert!((p.occup0(0.0, 0.5) - 0.25).abs() < 1e-6); // half of the cell is in view
+        assert_eq!(p.occup0(0.2, 0.9), 0.0);
+    }
+
+    #[test]
+    fn empty_pattern_is_inert() {
+        let p: Pattern<8> = Pattern::empty();
+        assert!(p.is_empty());
+        assert_eq!(p.occup0(0.5, 0.0), 0.5);
+        assert_eq!(p.cells_in_view(), 0);
+    }
+}

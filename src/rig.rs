@@ -1,0 +1,240 @@
+//! A robot's sensor rig: several range sensors at fixed mounting poses,
+//! updated from one robot pose and one reading each per cycle (paper §4: "8
+//! sonars: 5 in the front, 1 left, 1 right, and 1 in the back").
+
+use crate::grid::AsGridMut;
+use crate::pattern::PatternRef;
+use crate::update::{apply, check_cell_size};
+use crate::{Error, Pattern, Pose, Reading, Update};
+
+/// One sensor on a rig: its mounting pose on the robot and its pattern.
+#[derive(Debug, Clone, Copy)]
+struct Mount<'p> {
+    pose: Pose,
+    pattern: PatternRef<'p>,
+}
+
+/// Up to `N` sensors sharing patterns by reference (sensors of one type share
+/// one pattern). `N · 20 + 8` bytes on a 32-bit target, plus the patterns.
+///
+/// # Examples
+/// ```
+/// use cpm::{pattern_capacity, FieldOfView, Geometry, Grid, Pattern, Pose, Rig};
+/// const SONAR: FieldOfView = FieldOfView::POLAROID_6500;
+/// const N: usize = pattern_capacity(&SONAR, 0.1, 1);
+/// let pattern: Pattern<N> = Pattern::new(&SONAR, 0.1, 1).unwrap();
+/// let rig = Rig::rc_tank(&pattern);
+/// let mut map: Grid<64, 64> = Grid::new(Geometry::new(0.1, 0.0, 0.0).unwrap());
+/// let robot = Pose::new(3.2, 3.2, 0.3);
+/// let report = rig.update(&mut map, robot, &[1.0, 2.0, 2.0, 2.0, 1.5, 0.8, 2.0, 2.0]).unwrap();
+/// assert!(report.updated > 0);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Rig<'p, const N: usize> {
+    mounts: heapless::Vec<Mount<'p>, N>,
+}
+
+/// What one rig cycle did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RigUpdate {
+    /// Map cells changed, summed over the sensors (a cell seen by two sensors
+    /// counts twice).
+    pub updated: usize,
+    /// Cells skipped because they were off the map, summed over the sensors.
+    pub off_map: usize,
+    /// Readings without an echo.
+    pub no_echo: usize,
+    /// Readings below the minimum range that were ignored.
+    pub ignored: usize,
+}
+
+impl<'p, const N: usize> Rig<'p, N> {
+    /// A rig without sensors.
+    pub const fn new() -> Self {
+        Rig {
+            mounts: heapless::Vec::new(),
+        }
+    }
+
+    /// Add a sensor mounted at `mount` (in the robot's frame: x forward, y
+    /// left, heading from the robot's x axis) with `pattern`. Returns its
+    /// index, which is the index of its reading in [`Rig::update`].
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for a NaN/∞ mount, [`Error::RigFull`] when the rig
+    /// has `N` sensors. The rig is unchanged on error.
+    pub fn add<const M: usize>(
+        &mut self,
+        mount: Pose,
+        pattern: &'p Pattern<M>,
+    ) -> Result<usize, Error> {
+        mount.check()?;
+        let index = self.mounts.len();
+        self.mounts
+            .push(Mount {
+                pose: mount,
+                pattern: pattern.as_ref(),
+            })
+            .map_err(|_| Error::RigFull)?;
+        Ok(index)
+    }
+
+    /// Number of sensors.
+    pub fn len(&self) -> usize {
+        self.mounts.len()
+    }
+
+    /// Whether the rig has no sensors.
+    pub fn is_empty(&self) -> bool {
+        self.mounts.is_empty()
+    }
+
+    /// The mounting pose of sensor `index`.
+    pub fn mount(&self, index: usize) -> Option<Pose> {
+        self.mounts.get(index).map(|m| m.pose)
+    }
+
+    /// One cycle: the robot at world pose `robot`, `readings[k]` from sensor
+    /// `k`. Every input is checked before any cell changes.
+    ///
+    /// Work: the sum of the sensors' single updates, plus one `sincosf` per
+    /// sensor for its world pose.
+    ///
+    /// # Errors
+    /// [`Error::ReadingCountMismatch`] unless there is one reading per
+    /// sensor; [`Error::NonFinite`] / [`Error::NegativeRange`] for a bad
+    /// reading or pose; [`Error::CellSizeMismatch`] if a pattern does not fit
+    /// the map; [`Error::PoseOffMap`] if the robot is outside the map
+    /// (sensors mounted beyond the edge of a robot on the edge are fine).
+    /// The map is unchanged on error.
+    pub fn update<G: AsGridMut + ?Sized>(
+        &self,
+        grid: &mut G,
+        robot: Pose,
+        readings: &[f32],
+    ) -> Result<RigUpdate, Error> {
+        if readings.len() != self.mounts.len() {
+            return Err(Error::ReadingCountMismatch {
+                expected: self.mounts.len(),
+                got: readings.len(),
+            });
+        }
+        robot.check()?;
+        let mut grid = grid.as_grid_mut();
+        let mut interpreted: heapless::Vec<Reading, N> = heapless::Vec::new();
+        for (mount, &s) in self.mounts.iter().zip(readings) {
+            check_cell_size(&mount.pattern, &grid)?;
+            let reading = Reading::new(s, &mount.pattern.meta.fov)?;
+            // Cannot fail: both vectors have capacity N and len <= N.
+            let _ = interpreted.push(reading);
+        }
+        grid.layout()
+            .cell_of(robot.x, robot.y)
+            .ok_or(Error::PoseOffMap)?;
+        let mut total = RigUpdate::default();
+        for (mount, reading) in self.mounts.iter().zip(interpreted) {
+            let sensor = robot.compose(mount.pose);
+            let u: Update = apply(&mount.pattern, &mut grid, &sensor, reading);
+            total.updated += u.updated;
+            total.off_map += u.off_map;
+            match reading {
+                Reading::NoEcho => total.no_echo += 1,
+                Reading::Ignored => total.ignored += 1,
+                Reading::Echo(_) => {}
+            }
+        }
+        Ok(total)
+    }
+}
+
+impl<const N: usize> Default for Rig<'_, N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Mounting poses of the paper's RC-tank rig (robot 50 cm long, 30 cm wide;
+/// x forward, y left, robot centre at the origin):
+///
+/// | sensor | position (m)   | heading |
+/// |--------|----------------|---------|
+/// | 0      | (0.25, -0.10)  | -40°    |
+/// | 1      | (0.25, -0.05)  | -20°    |
+/// | 2      | (0.25,  0.00)  |   0°    |
+/// | 3      | (0.25,  0.05)  |  20°    |
+/// | 4      | (0.25,  0.10)  |  40°    |
+/// | 5 left | (0.00,  0.15)  |  90°    |
+/// | 6 right| (0.00, -0.15)  | -90°    |
+/// | 7 back | (-0.25, 0.00)  | 180°    |
+///
+/// The five front sonars are 20° apart, so their 20° cones tile the front
+/// 100° without gaps or overlap.
+pub const RC_TANK_MOUNTS: [Pose; 8] = {
+    const D: f32 = core::f32::consts::PI / 180.0;
+    [
+        Pose::new(0.25, -0.10, -40.0 * D),
+        Pose::new(0.25, -0.05, -20.0 * D),
+        Pose::new(0.25, 0.0, 0.0),
+        Pose::new(0.25, 0.05, 20.0 * D),
+        Pose::new(0.25, 0.10, 40.0 * D),
+        Pose::new(0.0, 0.15, 90.0 * D),
+        Pose::new(0.0, -0.15, -90.0 * D),
+        Pose::new(-0.25, 0.0, 180.0 * D),
+    ]
+};
+
+impl<'p> Rig<'p, 8> {
+    /// The paper's RC-tank rig: 8 sonars sharing `pattern`, mounted as in
+    /// [`RC_TANK_MOUNTS`].
+    pub fn rc_tank<const M: usize>(pattern: &'p Pattern<M>) -> Self {
+        let mut rig = Rig::new();
+        for mount in RC_TANK_MOUNTS {
+            // Cannot fail: 8 finite mounts into a rig of 8.
+            let _ = rig.add(mount, pattern);
+        }
+        rig
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{FieldOfView, Geometry, Grid};
+
+    #[test]
+    fn rc_tank_has_eight_sonars() {
+        let p: Pattern<512> = Pattern::new(&FieldOfView::POLAROID_6500, 0.1, 1).unwrap();
+        let rig = Rig::rc_tank(&p);
+        assert_eq!(rig.len(), 8);
+        assert_eq!(rig.mount(7), Some(RC_TANK_MOUNTS[7]));
+        let mut full = rig.clone();
+        assert_eq!(full.add(Pose::default(), &p), Err(Error::RigFull));
+        let mut small: Rig<'_, 2> = Rig::new();
+        assert_eq!(
+            small.add(Pose::new(f32::NAN, 0.0, 0.0), &p),
+            Err(Error::NonFinite)
+        );
+        assert!(small.is_empty());
+    }
+
+    #[test]
+    fn rig_equals_its_sensors_one_by_one() {
+        let p: Pattern<512> = Pattern::new(&FieldOfView::POLAROID_6500, 0.1, 1).unwrap();
+        let rig = Rig::rc_tank(&p);
+        let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+        let mut a: Grid<64, 64> = Grid::new(g);
+        let mut b: Grid<64, 64> = Grid::new(g);
+        let robot = Pose::new(3.1, 2.9, 0.7);
+        let readings = [1.0, 1.2, 2.0, 0.9, 2.5, 0.3, 1.7, 0.6];
+        let r = rig.update(&mut a, robot, &readings).unwrap();
+        assert_eq!(r.no_echo, 2);
+        assert_eq!(r.ignored, 1);
+        let mut sum = 0;
+        for (k, &s) in readings.iter().enumerate() {
+            let sensor = robot.compose(RC_TANK_MOUNTS[k]);
+            sum += b.update(&p, sensor, s).unwrap().updated;
+        }
+        assert_eq!(a.cells(), b.cells());
+        assert_eq!(r.updated, sum);
+    }
+}

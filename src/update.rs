@@ -1,0 +1,311 @@
+//! Applying one reading to the global map (paper §3.3): place the pattern at
+//! the sensor's pose, classify each covered global cell (Eq. 2), take its
+//! occupancy (Eq. 3) and fuse it (Eq. 5).
+//!
+//! **Which cells are visited.** The grid is scanned row by row; in each row
+//! only the cells whose centre can take a non-zero pattern value are
+//! visited: the cone, cut at `min(r, S + Cs/2)` (cells farther than
+//! `S + Cs/2` are unknown and unchanged), dilated by `(Cs + h)/√2` (a
+//! centre that far from the cone can still round to a lattice entry whose
+//! cell overlaps it). That region is bounded by a convex polygon around the
+//! cone, and its extent on each row is computed from the polygon's edges.
+//! The work per reading is therefore proportional to the cells the pattern
+//! covers (about `1.5×` for the paper's sonar at 10 cm; see the README),
+//! never to the map size.
+//!
+//! **Per visited cell**: the centre's sensor-frame coordinates `(u, v)`
+//! (two multiply-adds from the row's start), one table load (nearest lattice
+//! entry), `Dc² = u² + v²` against the reading's bands, one add and a clamp.
+//! No square root, logarithm, division or branch on memory contents.
+//!
+//! **Classification uses the global cell's own centre.** Eq. 2 is evaluated
+//! with `Dc` the exact distance from the sensor to the centre of the global
+//! cell being updated; only `Occup0` comes from the pattern. This choice keeps
+//! the obstacle arc where the echo put it whatever the sensor's heading, and
+//! the interpolation error confined to the cone's edges.
+//!
+//! Cells that would be changed but lie outside the map are skipped and
+//! counted in [`Update::off_map`].
+
+use crate::classify::{Bands, Reading};
+use crate::grid::GridViewMut;
+use crate::pattern::PatternRef;
+use crate::{Error, Pattern, Pose};
+
+/// What one reading did to the map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Update {
+    /// Cells of the map that the reading changed the evidence of (free or
+    /// occupied, inside the cone).
+    pub updated: usize,
+    /// Cells the reading would have changed but that lie off the map.
+    pub off_map: usize,
+    /// How the reading was read.
+    pub outcome: Outcome,
+}
+
+/// How a reading was interpreted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Outcome {
+    /// An echo inside the sensor's range.
+    #[default]
+    Echo,
+    /// No echo: the whole cone was marked free.
+    NoEcho,
+    /// Below the minimum range and ignored: nothing changed.
+    BelowMinRange,
+}
+
+impl GridViewMut<'_> {
+    /// Apply one reading `reading` (metres) of a sensor at world pose
+    /// `sensor` whose pattern is `pattern`: Eq. 2, 3 and 5 on every global
+    /// cell the cone covers.
+    ///
+    /// Work: proportional to the cells covered (see the module docs); stack:
+    /// under 300 bytes.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for a NaN/∞ pose or reading,
+    /// [`Error::NegativeRange`], [`Error::CellSizeMismatch`] if the pattern
+    /// was built for another cell size, [`Error::PoseOffMap`] if the sensor
+    /// is outside the map. The map is unchanged on error.
+    pub fn update<const N: usize>(
+        &mut self,
+        pattern: &Pattern<N>,
+        sensor: Pose,
+        reading: f32,
+    ) -> Result<Update, Error> {
+        let pattern = pattern.as_ref();
+        let reading = check(&pattern, self, &sensor, reading)?;
+        Ok(apply(&pattern, self, &sensor, reading))
+    }
+}
+
+/// The largest number of vertices of the polygon bounding the cone.
+const MAX_FAN: usize = 10;
+
+/// A convex polygon containing the sector at `apex`, heading `theta`,
+/// half-angle `half`, radius `radius`: the apex and arc vertices pushed out
+/// so that every chord is tangent to the arc.
+struct Fan {
+    pts: [(f32, f32); MAX_FAN],
+    len: usize,
+}
+
+impl Fan {
+    fn new(apex: (f32, f32), theta: f32, half: f32, radius: f32) -> Self {
+        let mut pts = [apex; MAX_FAN];
+        // At most 8 arc steps of at most π/8 each (half <= π/2).
+        let steps = libm::ceilf(2.0 * half / (core::f32::consts::PI / 8.0))
+            .max(1.0)
+            .min(8.0);
+        let step = 2.0 * half / steps;
+        let outer = radius / libm::cosf(0.5 * step);
+        let n = steps as usize + 1;
+        for (k, p) in pts.iter_mut().skip(1).take(n).enumerate() {
+            let (s, c) = libm::sincosf(theta - half + k as f32 * step);
+            *p = (apex.0 + outer * c, apex.1 + outer * s);
+        }
+        Fan { pts, len: n + 1 }
+    }
+
+    fn points(&self) -> &[(f32, f32)] {
+        self.pts.get(..self.len).unwrap_or(&[])
+    }
+
+    /// `(min y, max y)` of the vertices.
+    fn y_range(&self) -> (f32, f32) {
+        self.points()
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.1), hi.max(p.1))
+            })
+    }
+
+    /// The x-extent of the polygon within the strip `y_lo <= y <= y_hi`.
+    fn strip_extent(&self, y_lo: f32, y_hi: f32) -> Option<(f32, f32)> {
+        let pts = self.points();
+        let mut lo = f32::INFINITY;
+        let mut hi = f32::NEG_INFINITY;
+        let n = pts.len();
+        for k in 0..n {
+            let a = pts.get(k).copied().unwrap_or_default();
+            let b = pts.get((k + 1) % n).copied().unwrap_or_default();
+            if a.1 >= y_lo && a.1 <= y_hi {
+                lo = lo.min(a.0);
+                hi = hi.max(a.0);
+            }
+            for yb in [y_lo, y_hi] {
+                if (a.1 < yb) != (b.1 < yb) {
+                    let x = a.0 + (yb - a.1) * (b.0 - a.0) / (b.1 - a.1);
+                    lo = lo.min(x);
+                    hi = hi.max(x);
+                }
+            }
+        }
+        (lo <= hi).then_some((lo, hi))
+    }
+}
+
+/// Check a single-sensor update: finite pose on the map, matching cell size,
+/// valid reading.
+pub(crate) fn check(
+    pattern: &PatternRef<'_>,
+    grid: &GridViewMut<'_>,
+    sensor: &Pose,
+    reading: f32,
+) -> Result<Reading, Error> {
+    sensor.check()?;
+    check_cell_size(pattern, grid)?;
+    let reading = Reading::new(reading, &pattern.meta.fov)?;
+    grid.layout()
+        .cell_of(sensor.x, sensor.y)
+        .ok_or(Error::PoseOffMap)?;
+    Ok(reading)
+}
+
+pub(crate) fn check_cell_size(
+    pattern: &PatternRef<'_>,
+    grid: &GridViewMut<'_>,
+) -> Result<(), Error> {
+    if pattern.meta.cell_size == grid.layout().geometry.cell_size() {
+        Ok(())
+    } else {
+        Err(Error::CellSizeMismatch)
+    }
+}
+
+/// Clamp a float cell coordinate into `[lo, hi]` and convert it.
+fn to_index(f: f32, lo: i64, hi: i64) -> i64 {
+    // NaN becomes `lo`; the bounds keep the cast exact.
+    (f.max(lo as f32).min(hi as f32)) as i64
+}
+
+/// Apply a validated reading. Infallible; touches only cells in the cone.
+pub(crate) fn apply(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_>,
+    sensor: &Pose,
+    reading: Reading,
+) -> Update {
+    let outcome = match reading {
+        Reading::Echo(_) => Outcome::Echo,
+        Reading::NoEcho => Outcome::NoEcho,
+        Reading::Ignored => Outcome::BelowMinRange,
+    };
+    let mut update = Update {
+        outcome,
+        ..Update::default()
+    };
+    let meta = pattern.meta;
+    let cs = meta.cell_size;
+    let Some(bands) = Bands::new(reading, cs) else {
+        return update;
+    };
+    let layout = *grid.layout();
+    let (width, height) = (layout.width as i64, layout.height as i64);
+    let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
+    let clamp = layout.clamp;
+
+    let margin = (cs + meta.spacing) * core::f32::consts::FRAC_1_SQRT_2;
+    let radius = meta.fov.max_range().min(bands.reach());
+    let fan = Fan::new(
+        (sensor.x, sensor.y),
+        sensor.theta,
+        0.5 * meta.fov.angle(),
+        radius,
+    );
+    let (fy_lo, fy_hi) = fan.y_range();
+    // Rows and columns beyond this many cells from the map are never visited,
+    // which bounds the work for a sensor mounted far off a robot at the edge.
+    let slack = ((meta.fov.max_range() + 2.0 * margin + cs) / cs + 2.0).min(1.0e7) as i64;
+    let iy_lo = to_index(
+        libm::ceilf((fy_lo - margin - y0) / cs - 0.5),
+        -slack,
+        height + slack,
+    );
+    let iy_hi = to_index(
+        libm::floorf((fy_hi + margin - y0) / cs - 0.5),
+        -slack - 1,
+        height + slack,
+    );
+
+    let (sin, cos) = libm::sincosf(sensor.theta);
+    let (du, dv) = (cs * cos, -cs * sin);
+    let dx0 = x0 + 0.5 * cs - sensor.x;
+    let cells = grid.cells_mut();
+
+    for iy in iy_lo..=iy_hi {
+        let yc = y0 + (iy as f32 + 0.5) * cs;
+        let Some((xa, xb)) = fan.strip_extent(yc - margin, yc + margin) else {
+            continue;
+        };
+        let ix_lo = to_index(
+            libm::ceilf((xa - margin - x0) / cs - 0.5),
+            -slack,
+            width + slack,
+        );
+        let ix_hi = to_index(
+            libm::floorf((xb + margin - x0) / cs - 0.5),
+            -slack - 1,
+            width + slack,
+        );
+        if ix_lo > ix_hi {
+            continue;
+        }
+        let dy = yc - sensor.y;
+        let u0 = dx0 * cos + dy * sin;
+        let v0 = -dx0 * sin + dy * cos;
+        let cell_value = |ix: i64| {
+            let (u, v) = (u0 + ix as f32 * du, v0 + ix as f32 * dv);
+            bands.log_odds(u * u + v * v, pattern.lookup(u, v))
+        };
+        let row_on_map = iy >= 0 && iy < height;
+        let (a, b) = if row_on_map {
+            (ix_lo.max(0), ix_hi.min(width - 1))
+        } else {
+            (1, 0)
+        };
+        // Off-map parts of the row: count only.
+        for ix in (ix_lo..=ix_hi).filter(|&ix| ix < a || ix > b) {
+            update.off_map += usize::from(cell_value(ix) != 0.0);
+        }
+        if a > b {
+            continue;
+        }
+        let start = (iy * width + a) as usize;
+        let end = (iy * width + b) as usize;
+        let Some(row) = cells.get_mut(start..=end) else {
+            continue;
+        };
+        for (ix, cell) in (a..=b).zip(row.iter_mut()) {
+            let l = cell_value(ix);
+            *cell = clamp.fuse(*cell, l);
+            update.updated += usize::from(l != 0.0);
+        }
+    }
+    update
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fan_contains_the_sector() {
+        for (theta, half) in [(0.0f32, 0.1745f32), (1.0, 0.01), (2.5, 1.5707), (-2.0, 0.7)] {
+            let fan = Fan::new((1.0, 2.0), theta, half, 2.0);
+            for k in 0..=20 {
+                let a = theta - half + 2.0 * half * k as f32 / 20.0;
+                for rr in [0.0f32, 0.5, 1.0, 1.999] {
+                    let p = (1.0 + rr * libm::cosf(a), 2.0 + rr * libm::sinf(a));
+                    let (lo, hi) = fan.strip_extent(p.1 - 1e-4, p.1 + 1e-4).unwrap();
+                    assert!(
+                        p.0 >= lo - 1e-4 && p.0 <= hi + 1e-4,
+                        "{theta} {half} {p:?} {lo} {hi}"
+                    );
+                }
+            }
+        }
+    }
+}
