@@ -199,7 +199,7 @@ impl Clamp {
 
     /// Eq. 5 in log-odds: `clamp(prior + reading)`. One add, one max, one min.
     ///
-    /// Never NaN: `max` returns the bound if the sum is NaN.
+    /// Never NaN: a NaN sum becomes the lower bound.
     ///
     /// # Examples
     /// ```
@@ -210,7 +210,11 @@ impl Clamp {
     /// ```
     #[inline(always)]
     pub fn fuse(&self, prior: f32, reading: f32) -> f32 {
-        (prior + reading).max(self.lo).min(self.hi)
+        // Written as comparisons rather than f32::max/min so that it compiles
+        // to one maxss and one minss; NaN fails `> lo` and becomes `lo`.
+        let x = prior + reading;
+        let x = if x > self.lo { x } else { self.lo };
+        if x < self.hi { x } else { self.hi }
     }
 }
 

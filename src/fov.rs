@@ -133,7 +133,8 @@ mod tests {
     fn validation_table() {
         let nan = f32::NAN;
         let inf = f32::INFINITY;
-        let cases: [((f32, f32, f32), Result<(), Error>); 11] = [
+        type Case = ((f32, f32, f32), Result<(), Error>);
+        let cases: [Case; 11] = [
             ((2.0, 0.3, 0.5), Ok(())),
             ((2.0, PI, 0.0), Ok(())),
             ((nan, 0.3, 0.5), Err(Error::NonFinite)),

@@ -4,11 +4,11 @@
 //!
 //! - [`Geometry`] says where the map is in the world (origin, cell size);
 //! - [`Grid<W, H>`] owns `W × H` cells plus a geometry and a [`Clamp`];
-//! - [`GridView`] / [`GridViewMut`] are size-erased views (slice + dimensions
-//!   + geometry) on which every algorithm is written, so the update and merge
-//!   code is compiled once however many grid sizes a firmware holds, and so a
-//!   map can live in any buffer — including a zeroed `static` in `.bss`
-//!   ([`GridViewMut::from_rows`]).
+//! - [`GridView`] / [`GridViewMut`] are size-erased views (a slice, its
+//!   dimensions and geometry) on which every algorithm is written, so the
+//!   update and merge code is compiled once however many grid sizes a
+//!   firmware holds, and so a map can live in any buffer, including a zeroed
+//!   `static` in `.bss` ([`GridViewMut::from_rows`]).
 //!
 //! **Cell representation.** A cell is one `f32` holding the log-odds
 //! `L = ln(p / (1 − p))` of its occupancy probability `p` (see

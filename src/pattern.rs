@@ -30,10 +30,12 @@
 //!
 //! Cost: building takes one exact area per entry (about 60 flops and a few
 //! `atan2f`) — done once. Memory: `4 · capacity` bytes of values plus a
-//! 48-byte header; [`pattern_capacity`] gives the entries needed.
+//! 52-byte header (64 on a 64-bit host); [`pattern_capacity`] gives the
+//! entries needed.
 
 use crate::area::{Rect, Sector};
 use crate::bayes::log_odds_unchecked;
+use crate::update::FanShape;
 use crate::{Error, FieldOfView};
 
 /// Largest oversampling factor `K` accepted by [`Pattern::build`].
@@ -75,7 +77,9 @@ const fn table_shape(
     let i_end = fov.max_range() * per_metre + 0.5 * k;
     let v_max = fov.max_range() * sin_upper(0.5 * fov.angle());
     let j_end = v_max * per_metre + 0.5 * k;
-    if !(i_end < 1.0e7 && j_end < 1.0e7) {
+    // Table sides below 2^22 keep lattice coordinates exact and let the
+    // lookup round them with `round_small`.
+    if !(i_end < 4.0e6 && j_end < 4.0e6) {
         return None;
     }
     let cols = (last_below(i_end) as i32 - i_min + 1) as usize;
@@ -114,12 +118,16 @@ pub(crate) struct Meta {
     /// Lattice spacing `h` and its inverse.
     pub(crate) spacing: f32,
     inv_spacing: f32,
-    /// `0.5 − i_min`, added before flooring a column coordinate.
-    col_bias: f32,
-    cols_f: f32,
-    rows_f: f32,
+    /// `−i_min`: the lattice column of the table's first column.
+    col_offset: f32,
+    /// `cols − 0.5` and `rows − 0.5`: coordinates that round into the table
+    /// are below these.
+    col_limit: f32,
+    row_limit: f32,
     cols: usize,
     len: usize,
+    /// The polygon bounding the cone, for the update's scan.
+    pub(crate) fan: FanShape,
 }
 
 impl Meta {
@@ -129,11 +137,12 @@ impl Meta {
         oversample: 0,
         spacing: 0.0,
         inv_spacing: 0.0,
-        col_bias: 0.0,
-        cols_f: 0.0,
-        rows_f: 0.0,
+        col_offset: 0.0,
+        col_limit: 0.0,
+        row_limit: 0.0,
         cols: 0,
         len: 0,
+        fan: FanShape::EMPTY,
     };
 }
 
@@ -144,17 +153,46 @@ pub(crate) struct PatternRef<'p> {
     values: &'p [f32],
 }
 
-impl PatternRef<'_> {
+impl<'p> PatternRef<'p> {
+    /// The lookup table, copied out of the header into a small value so that
+    /// the update loop keeps it in registers (loads through `&Meta` cannot be
+    /// hoisted past the loop's stores to the map).
+    #[inline(always)]
+    pub(crate) fn table(&self) -> Table<'p> {
+        let m = self.meta;
+        Table {
+            inv_spacing: m.inv_spacing,
+            col_offset: m.col_offset,
+            col_limit: m.col_limit,
+            row_limit: m.row_limit,
+            cols: m.cols,
+            values: self.values,
+        }
+    }
+}
+
+/// The pattern's values and the constants to index them.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Table<'p> {
+    inv_spacing: f32,
+    col_offset: f32,
+    col_limit: f32,
+    row_limit: f32,
+    cols: usize,
+    values: &'p [f32],
+}
+
+impl Table<'_> {
     /// The pattern's log-odds `l0` at sensor-frame point `(u, v)`: the
     /// nearest lattice entry, `0` (Occup0 = 0.5) outside the table.
     #[inline(always)]
     pub(crate) fn lookup(&self, u: f32, v: f32) -> f32 {
-        let m = self.meta;
-        let fi = u * m.inv_spacing + m.col_bias;
-        let fj = v.abs() * m.inv_spacing + 0.5;
-        // Also false for NaN. The bounds make both casts exact.
-        if fi >= 0.0 && fi < m.cols_f && fj < m.rows_f {
-            let idx = (fj as usize) * m.cols + fi as usize;
+        // Column and row in lattice units, relative to the table's corner.
+        let fi = u * self.inv_spacing + self.col_offset;
+        let fj = v.abs() * self.inv_spacing;
+        // Inside the table after rounding (false for NaN).
+        if fi > -0.5 && fi < self.col_limit && fj < self.row_limit {
+            let idx = round_small(fj) * self.cols + round_small(fi);
             self.values.get(idx).copied().unwrap_or(0.0)
         } else {
             0.0
@@ -162,8 +200,20 @@ impl PatternRef<'_> {
     }
 }
 
+/// `round(x)` (ties to even) for `-0.5 < x < 2²²`, in three instructions:
+/// adding 1.5·2²³ moves `x` into the binade where the f32 spacing is 1, so
+/// the rounded integer (plus 2²²) sits in the low mantissa bits. Rust's
+/// saturating `f32 as usize` costs a dozen instructions on x86 and this runs
+/// twice per visited cell. Out-of-range input gives a wrong but harmless
+/// index (the caller's `get` rejects it); it never panics.
+#[inline(always)]
+fn round_small(x: f32) -> usize {
+    const SHIFT: f32 = 12_582_912.0; // 1.5 · 2^23
+    ((x + SHIFT).to_bits() & 0x007F_FFFF).wrapping_sub(0x0040_0000) as usize
+}
+
 /// A sensor occupancy pattern in a fixed buffer of `N` entries
-/// (`4·N + 48` bytes).
+/// (`4·N + 52` bytes on a 32-bit target, `4·N + 64` on a 64-bit host).
 ///
 /// # Examples
 /// ```
@@ -198,7 +248,7 @@ impl<const N: usize> Pattern<N> {
     /// Build the pattern of `fov` for cells of `cell_size` metres with
     /// oversampling `K = oversample` (1 = the paper's SOP).
     ///
-    /// Returns the pattern by value (`4·N + 48` bytes on the stack); for a
+    /// Returns the pattern by value (`4·N + 52` bytes on the stack); for a
     /// large pattern use [`Pattern::build`] on a `static` or boxed one.
     ///
     /// # Errors
@@ -266,11 +316,12 @@ impl<const N: usize> Pattern<N> {
             oversample,
             spacing,
             inv_spacing: 1.0 / spacing,
-            col_bias: 0.5 - i_min as f32,
-            cols_f: cols as f32,
-            rows_f: rows as f32,
+            col_offset: -(i_min as f32),
+            col_limit: cols as f32 - 0.5,
+            row_limit: rows as f32 - 0.5,
             cols,
             len: needed,
+            fan: FanShape::new(0.5 * fov.angle()),
         };
         Ok(())
     }
@@ -321,7 +372,7 @@ impl<const N: usize> Pattern<N> {
     /// `Occup0` (Eq. 1) at sensor-frame point `(u, v)` metres, as the update
     /// uses it: the value of the nearest lattice entry, `0.5` outside.
     pub fn occup0(&self, u: f32, v: f32) -> f32 {
-        crate::bayes::probability(self.as_ref().lookup(u, v))
+        crate::bayes::probability(self.as_ref().table().lookup(u, v))
     }
 
     /// The stored log-odds `l0` of entry `(i, j)` (`j >= 0` rows, `i` from
@@ -455,7 +506,13 @@ mod tests {
         assert_eq!(p.build(&SONAR, -0.1, 1), Err(Error::NonPositiveLength));
         assert_eq!(p.build(&SONAR, 0.1, 0), Err(Error::InvalidOversample));
         assert_eq!(p.build(&SONAR, 0.1, 9), Err(Error::InvalidOversample));
-        assert_eq!(p.build(&SONAR, 1e-30, 1).map(|_| ()).is_err(), true);
+        assert_eq!(
+            p.build(&SONAR, 1e-30, 1),
+            Err(Error::CapacityTooSmall {
+                needed: usize::MAX,
+                capacity: 40
+            })
+        );
         assert_eq!(p.meta, before.meta);
         assert_eq!(p.values, before.values);
         assert_eq!(pattern_capacity(&SONAR, 0.0, 1), usize::MAX);
@@ -469,6 +526,22 @@ mod tests {
         assert_eq!(p.len(), n);
         assert!((p.occup0(0.0, 0.5) - 0.25).abs() < 1e-6); // half of the cell is in view
         assert_eq!(p.occup0(0.2, 0.9), 0.0);
+    }
+
+    #[test]
+    fn round_small_is_nearest() {
+        for (x, want) in [
+            (-0.49f32, 0usize),
+            (0.0, 0),
+            (0.49, 0),
+            (0.51, 1),
+            (1.5, 2),
+            (2.5, 2),
+            (7.7, 8),
+            (4_000_000.2, 4_000_000),
+        ] {
+            assert_eq!(round_small(x), want, "{x}");
+        }
     }
 
     #[test]

@@ -15,7 +15,8 @@ struct Mount<'p> {
 }
 
 /// Up to `N` sensors sharing patterns by reference (sensors of one type share
-/// one pattern). `N · 20 + 8` bytes on a 32-bit target, plus the patterns.
+/// one pattern). `24·N + 4` bytes on a 32-bit target (`40·N + 8` on a 64-bit
+/// host); the patterns are borrowed, not copied.
 ///
 /// # Examples
 /// ```

@@ -81,32 +81,66 @@ impl GridViewMut<'_> {
     }
 }
 
-/// The largest number of vertices of the polygon bounding the cone.
-const MAX_FAN: usize = 10;
+/// The largest number of arc vertices of the polygon bounding the cone.
+const MAX_ARC: usize = 9;
 
-/// A convex polygon containing the sector at `apex`, heading `theta`,
-/// half-angle `half`, radius `radius`: the apex and arc vertices pushed out
-/// so that every chord is tangent to the arc.
-struct Fan {
-    pts: [(f32, f32); MAX_FAN],
+/// The shape of a convex polygon containing a sector of unit radius on the
+/// +x axis: arc vertices at angles `−half + k·step`, pushed out by
+/// `1 / cos(step/2)` so that every chord is tangent to the arc. Computed once
+/// per pattern; a reading only rotates and scales it (no trigonometry).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct FanShape {
+    dirs: [(f32, f32); MAX_ARC],
     len: usize,
 }
 
-impl Fan {
-    fn new(apex: (f32, f32), theta: f32, half: f32, radius: f32) -> Self {
-        let mut pts = [apex; MAX_FAN];
-        // At most 8 arc steps of at most π/8 each (half <= π/2).
+impl FanShape {
+    pub(crate) const EMPTY: FanShape = FanShape {
+        dirs: [(0.0, 0.0); MAX_ARC],
+        len: 0,
+    };
+
+    /// For a sector of half-angle `half` (`0 < half <= π/2`).
+    pub(crate) fn new(half: f32) -> Self {
+        // At most 8 arc steps of at most π/8 each.
         let steps = libm::ceilf(2.0 * half / (core::f32::consts::PI / 8.0))
             .max(1.0)
             .min(8.0);
         let step = 2.0 * half / steps;
-        let outer = radius / libm::cosf(0.5 * step);
+        let outer = 1.0 / libm::cosf(0.5 * step);
+        let mut dirs = [(0.0, 0.0); MAX_ARC];
         let n = steps as usize + 1;
-        for (k, p) in pts.iter_mut().skip(1).take(n).enumerate() {
-            let (s, c) = libm::sincosf(theta - half + k as f32 * step);
-            *p = (apex.0 + outer * c, apex.1 + outer * s);
+        for (k, d) in dirs.iter_mut().take(n).enumerate() {
+            let (s, c) = libm::sincosf(-half + k as f32 * step);
+            *d = (outer * c, outer * s);
         }
-        Fan { pts, len: n + 1 }
+        FanShape { dirs, len: n }
+    }
+}
+
+/// The polygon of a [`FanShape`] placed in the world: apex, then the arc.
+struct Fan {
+    pts: [(f32, f32); MAX_ARC + 1],
+    len: usize,
+}
+
+impl Fan {
+    fn new(shape: &FanShape, apex: (f32, f32), (sin, cos): (f32, f32), radius: f32) -> Self {
+        let mut pts = [apex; MAX_ARC + 1];
+        for (p, d) in pts
+            .iter_mut()
+            .skip(1)
+            .zip(shape.dirs.iter().take(shape.len))
+        {
+            *p = (
+                apex.0 + radius * (cos * d.0 - sin * d.1),
+                apex.1 + radius * (sin * d.0 + cos * d.1),
+            );
+        }
+        Fan {
+            pts,
+            len: shape.len + 1,
+        }
     }
 
     fn points(&self) -> &[(f32, f32)] {
@@ -127,10 +161,10 @@ impl Fan {
         let pts = self.points();
         let mut lo = f32::INFINITY;
         let mut hi = f32::NEG_INFINITY;
-        let n = pts.len();
-        for k in 0..n {
-            let a = pts.get(k).copied().unwrap_or_default();
-            let b = pts.get((k + 1) % n).copied().unwrap_or_default();
+        let mut prev = pts.last().copied().unwrap_or_default();
+        for &a in pts {
+            let b = prev;
+            prev = a;
             if a.1 >= y_lo && a.1 <= y_hi {
                 lo = lo.min(a.0);
                 hi = hi.max(a.0);
@@ -175,13 +209,25 @@ pub(crate) fn check_cell_size(
     }
 }
 
-/// Clamp a float cell coordinate into `[lo, hi]` and convert it.
-fn to_index(f: f32, lo: i64, hi: i64) -> i64 {
-    // NaN becomes `lo`; the bounds keep the cast exact.
-    (f.max(lo as f32).min(hi as f32)) as i64
+/// `floor(f)` as an integer, `f` clamped into `[lo, hi]` first (NaN becomes
+/// `lo`), so the cast is exact. Inline integer arithmetic: `libm::floorf` is
+/// a software routine and this runs twice per row.
+#[inline(always)]
+fn floor_index(f: f32, lo: i64, hi: i64) -> i64 {
+    let f = if f > lo as f32 { f } else { lo as f32 };
+    let f = if f < hi as f32 { f } else { hi as f32 };
+    let t = f as i64;
+    if (t as f32) > f { t - 1 } else { t }
 }
 
-/// Apply a validated reading. Infallible; touches only cells in the cone.
+/// `ceil(f)` as an integer, clamped like [`floor_index`] but with NaN
+/// becoming `hi`, so that a NaN range `ceil_index..=floor_index` is empty.
+#[inline(always)]
+fn ceil_index(f: f32, lo: i64, hi: i64) -> i64 {
+    -floor_index(-f, -hi, -lo)
+}
+
+/// Apply a validated reading. Infallible; visits only cells near the cone.
 pub(crate) fn apply(
     pattern: &PatternRef<'_>,
     grid: &mut GridViewMut<'_>,
@@ -206,69 +252,71 @@ pub(crate) fn apply(
     let (width, height) = (layout.width as i64, layout.height as i64);
     let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
     let clamp = layout.clamp;
+    let (sin, cos) = libm::sincosf(sensor.theta);
 
-    let margin = (cs + meta.spacing) * core::f32::consts::FRAC_1_SQRT_2;
-    let radius = meta.fov.max_range().min(bands.reach());
+    // A lattice entry is non-zero only if its Cs-cell meets the cone, and a
+    // global centre takes the entry within h/2 of it (per sensor axis): the
+    // centres to visit lie within the cone dilated by the sensor-aligned
+    // square of half-side t = (Cs + h)/2, whose world bounding box has
+    // half-side `margin`. Radially, nothing beyond `radius` can change.
+    let t = 0.5 * (cs + meta.spacing);
+    let margin = t * (cos.abs() + sin.abs());
+    let support = meta.fov.max_range() + t * core::f32::consts::SQRT_2;
+    let radius = support.min(bands.reach());
+    let radius2 = radius * radius;
     let fan = Fan::new(
+        &meta.fan,
         (sensor.x, sensor.y),
-        sensor.theta,
-        0.5 * meta.fov.angle(),
-        radius,
+        (sin, cos),
+        meta.fov.max_range(),
     );
     let (fy_lo, fy_hi) = fan.y_range();
     // Rows and columns beyond this many cells from the map are never visited,
     // which bounds the work for a sensor mounted far off a robot at the edge.
-    let slack = ((meta.fov.max_range() + 2.0 * margin + cs) / cs + 2.0).min(1.0e7) as i64;
-    let iy_lo = to_index(
-        libm::ceilf((fy_lo - margin - y0) / cs - 0.5),
-        -slack,
-        height + slack,
-    );
-    let iy_hi = to_index(
-        libm::floorf((fy_hi + margin - y0) / cs - 0.5),
-        -slack - 1,
-        height + slack,
-    );
+    let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i64;
+    let iy_lo = ceil_index((fy_lo - margin - y0) / cs - 0.5, -slack, height + slack);
+    let iy_hi = floor_index((fy_hi + margin - y0) / cs - 0.5, -slack - 1, height + slack);
 
-    let (sin, cos) = libm::sincosf(sensor.theta);
     let (du, dv) = (cs * cos, -cs * sin);
     let dx0 = x0 + 0.5 * cs - sensor.x;
+    let table = pattern.table();
     let cells = grid.cells_mut();
 
     for iy in iy_lo..=iy_hi {
         let yc = y0 + (iy as f32 + 0.5) * cs;
+        let dy = yc - sensor.y;
+        let chord2 = radius2 - dy * dy;
+        if chord2 <= 0.0 {
+            continue;
+        }
         let Some((xa, xb)) = fan.strip_extent(yc - margin, yc + margin) else {
             continue;
         };
-        let ix_lo = to_index(
-            libm::ceilf((xa - margin - x0) / cs - 0.5),
-            -slack,
-            width + slack,
-        );
-        let ix_hi = to_index(
-            libm::floorf((xb + margin - x0) / cs - 0.5),
-            -slack - 1,
-            width + slack,
-        );
+        let chord = libm::sqrtf(chord2);
+        let xa = (xa - margin).max(sensor.x - chord);
+        let xb = (xb + margin).min(sensor.x + chord);
+        let ix_lo = ceil_index((xa - x0) / cs - 0.5, -slack, width + slack);
+        let ix_hi = floor_index((xb - x0) / cs - 0.5, -slack - 1, width + slack);
         if ix_lo > ix_hi {
             continue;
         }
-        let dy = yc - sensor.y;
+        // Sensor-frame coordinates of the centre of cell ix of this row are
+        // (u0 + ix·du, v0 + ix·dv): exact products, no accumulated drift.
         let u0 = dx0 * cos + dy * sin;
         let v0 = -dx0 * sin + dy * cos;
-        let cell_value = |ix: i64| {
-            let (u, v) = (u0 + ix as f32 * du, v0 + ix as f32 * dv);
-            bands.log_odds(u * u + v * v, pattern.lookup(u, v))
+        let cell_value = |fx: f32| {
+            let (u, v) = (u0 + fx * du, v0 + fx * dv);
+            bands.log_odds(u * u + v * v, table.lookup(u, v))
         };
         let row_on_map = iy >= 0 && iy < height;
         let (a, b) = if row_on_map {
             (ix_lo.max(0), ix_hi.min(width - 1))
         } else {
-            (1, 0)
+            (ix_hi + 1, ix_hi)
         };
         // Off-map parts of the row: count only.
-        for ix in (ix_lo..=ix_hi).filter(|&ix| ix < a || ix > b) {
-            update.off_map += usize::from(cell_value(ix) != 0.0);
+        for ix in (ix_lo..a.min(ix_hi + 1)).chain((b + 1).max(ix_lo)..=ix_hi) {
+            update.off_map += usize::from(cell_value(ix as f32) != 0.0);
         }
         if a > b {
             continue;
@@ -278,10 +326,12 @@ pub(crate) fn apply(
         let Some(row) = cells.get_mut(start..=end) else {
             continue;
         };
-        for (ix, cell) in (a..=b).zip(row.iter_mut()) {
-            let l = cell_value(ix);
+        let mut fx = a as f32;
+        for cell in row {
+            let l = cell_value(fx);
             *cell = clamp.fuse(*cell, l);
             update.updated += usize::from(l != 0.0);
+            fx += 1.0;
         }
     }
     update
@@ -292,9 +342,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn index_rounding() {
+        for (f, fl, ce) in [
+            (0.0f32, 0, 0),
+            (0.5, 0, 1),
+            (-0.5, -1, 0),
+            (-1.0, -1, -1),
+            (3.0, 3, 3),
+            (1e20, 100, 100),
+            (f32::NAN, -100, 100),
+        ] {
+            assert_eq!(floor_index(f, -100, 100), fl, "floor {f}");
+            assert_eq!(ceil_index(f, -100, 100), ce, "ceil {f}");
+        }
+    }
+
+    #[test]
     fn fan_contains_the_sector() {
-        for (theta, half) in [(0.0f32, 0.1745f32), (1.0, 0.01), (2.5, 1.5707), (-2.0, 0.7)] {
-            let fan = Fan::new((1.0, 2.0), theta, half, 2.0);
+        for (theta, half) in [
+            (0.0f32, 0.1745f32),
+            (1.0, 0.01),
+            (2.5, core::f32::consts::FRAC_PI_2),
+            (-2.0, 0.7),
+        ] {
+            let fan = Fan::new(&FanShape::new(half), (1.0, 2.0), libm::sincosf(theta), 2.0);
             for k in 0..=20 {
                 let a = theta - half + 2.0 * half * k as f32 / 20.0;
                 for rr in [0.0f32, 0.5, 1.0, 1.999] {
