@@ -53,7 +53,12 @@ impl Pose {
     /// assert_eq!(sensor.theta, FRAC_PI_2);
     /// ```
     pub fn compose(&self, local: Pose) -> Pose {
-        let (s, c) = libm::sincosf(self.theta);
+        self.compose_with(libm::sincosf(self.theta), local)
+    }
+
+    /// [`Pose::compose`] with `(sin θ, cos θ)` of this pose already known,
+    /// so a rig computes them once per cycle, not once per sensor.
+    pub(crate) fn compose_with(&self, (s, c): (f32, f32), local: Pose) -> Pose {
         Pose {
             x: self.x + c * local.x - s * local.y,
             y: self.y + s * local.x + c * local.y,

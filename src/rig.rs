@@ -133,8 +133,9 @@ impl<'p, const N: usize> Rig<'p, N> {
             .cell_of(robot.x, robot.y)
             .ok_or(Error::PoseOffMap)?;
         let mut total = RigUpdate::default();
+        let rotation = libm::sincosf(robot.theta);
         for (mount, reading) in self.mounts.iter().zip(interpreted) {
-            let sensor = robot.compose(mount.pose);
+            let sensor = robot.compose_with(rotation, mount.pose);
             let u: Update = apply(&mount.pattern, &mut grid, &sensor, reading);
             total.updated += u.updated;
             total.off_map += u.off_map;

@@ -118,10 +118,37 @@ impl FanShape {
     }
 }
 
-/// The polygon of a [`FanShape`] placed in the world: apex, then the arc.
+/// `min` and `max` as single `minss` / `maxss`: NaN handling is not needed
+/// here (the scan's inputs are validated) and `f32::min` costs five
+/// instructions on x86.
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+/// One edge of the polygon, from its lower end `(x0, y0)` to `y1 >= y0`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Edge {
+    y0: f32,
+    y1: f32,
+    x0: f32,
+    /// `dx/dy`, 0 for a horizontal edge (its ends are covered by the
+    /// neighbouring edges).
+    slope: f32,
+}
+
+/// The polygon of a [`FanShape`] placed in the world (apex, then the arc),
+/// as edges ready for per-row intersection without divisions.
 struct Fan {
-    pts: [(f32, f32); MAX_ARC + 1],
+    edges: [Edge; MAX_ARC + 1],
     len: usize,
+    y_lo: f32,
+    y_hi: f32,
 }
 
 impl Fan {
@@ -137,45 +164,45 @@ impl Fan {
                 apex.1 + radius * (sin * d.0 + cos * d.1),
             );
         }
-        Fan {
-            pts,
-            len: shape.len + 1,
+        let len = shape.len + 1;
+        let mut fan = Fan {
+            edges: [Edge::default(); MAX_ARC + 1],
+            len,
+            y_lo: f32::INFINITY,
+            y_hi: f32::NEG_INFINITY,
+        };
+        let pts = pts.get(..len).unwrap_or(&[]);
+        let mut prev = pts.last().copied().unwrap_or_default();
+        for (edge, &a) in fan.edges.iter_mut().zip(pts) {
+            let (lo, hi) = if a.1 <= prev.1 { (a, prev) } else { (prev, a) };
+            let dy = hi.1 - lo.1;
+            *edge = Edge {
+                y0: lo.1,
+                y1: hi.1,
+                x0: lo.0,
+                slope: if dy > 0.0 { (hi.0 - lo.0) / dy } else { 0.0 },
+            };
+            fan.y_lo = fmin(fan.y_lo, a.1);
+            fan.y_hi = fmax(fan.y_hi, a.1);
+            prev = a;
         }
+        fan
     }
 
-    fn points(&self) -> &[(f32, f32)] {
-        self.pts.get(..self.len).unwrap_or(&[])
-    }
-
-    /// `(min y, max y)` of the vertices.
-    fn y_range(&self) -> (f32, f32) {
-        self.points()
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p.1), hi.max(p.1))
-            })
-    }
-
-    /// The x-extent of the polygon within the strip `y_lo <= y <= y_hi`.
+    /// The x-extent of the polygon within the strip `y_lo <= y <= y_hi`:
+    /// each edge's part inside the strip, evaluated at its two ends.
+    #[inline]
     fn strip_extent(&self, y_lo: f32, y_hi: f32) -> Option<(f32, f32)> {
-        let pts = self.points();
         let mut lo = f32::INFINITY;
         let mut hi = f32::NEG_INFINITY;
-        let mut prev = pts.last().copied().unwrap_or_default();
-        for &a in pts {
-            let b = prev;
-            prev = a;
-            if a.1 >= y_lo && a.1 <= y_hi {
-                lo = lo.min(a.0);
-                hi = hi.max(a.0);
+        for e in self.edges.iter().take(self.len) {
+            if e.y1 < y_lo || e.y0 > y_hi {
+                continue;
             }
-            for yb in [y_lo, y_hi] {
-                if (a.1 < yb) != (b.1 < yb) {
-                    let x = a.0 + (yb - a.1) * (b.0 - a.0) / (b.1 - a.1);
-                    lo = lo.min(x);
-                    hi = hi.max(x);
-                }
-            }
+            let xa = e.x0 + (fmax(y_lo, e.y0) - e.y0) * e.slope;
+            let xb = e.x0 + (fmin(y_hi, e.y1) - e.y0) * e.slope;
+            lo = fmin(lo, fmin(xa, xb));
+            hi = fmax(hi, fmax(xa, xb));
         }
         (lo <= hi).then_some((lo, hi))
     }
@@ -270,7 +297,7 @@ pub(crate) fn apply(
         (sin, cos),
         meta.fov.max_range(),
     );
-    let (fy_lo, fy_hi) = fan.y_range();
+    let (fy_lo, fy_hi) = (fan.y_lo, fan.y_hi);
     // Rows and columns beyond this many cells from the map are never visited,
     // which bounds the work for a sensor mounted far off a robot at the edge.
     let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i64;
@@ -293,8 +320,8 @@ pub(crate) fn apply(
             continue;
         };
         let chord = libm::sqrtf(chord2);
-        let xa = (xa - margin).max(sensor.x - chord);
-        let xb = (xb + margin).min(sensor.x + chord);
+        let xa = fmax(xa - margin, sensor.x - chord);
+        let xb = fmin(xb + margin, sensor.x + chord);
         let ix_lo = ceil_index((xa - x0) / cs - 0.5, -slack, width + slack);
         let ix_hi = floor_index((xb - x0) / cs - 0.5, -slack - 1, width + slack);
         if ix_lo > ix_hi {
