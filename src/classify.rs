@@ -20,7 +20,7 @@
 //! [`BelowMinRange`] policy: ignored by default, or used as an echo.
 //!
 //! In the update loop the tests are done on squared distances, `Dc²` against
-//! `(S ∓ Cs/2)²`, so no square root is taken per cell; [`Bands`] is that form
+//! `(S ∓ Cs/2)²`, so no square root is taken per cell; `Bands` is that form
 //! and is tested against [`classify`] here.
 
 use crate::{BelowMinRange, Error, FieldOfView};
