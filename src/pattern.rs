@@ -77,8 +77,8 @@ const fn table_shape(
     let i_end = fov.max_range() * per_metre + 0.5 * k;
     let v_max = fov.max_range() * sin_upper(0.5 * fov.angle());
     let j_end = v_max * per_metre + 0.5 * k;
-    // Table sides below 2^22 keep lattice coordinates exact and let the
-    // lookup round them with `round_small`.
+    // Table sides below 2^22 keep lattice coordinates exact in f32 and the
+    // lookup's i32 arithmetic far from overflow.
     if !(i_end < 4.0e6 && j_end < 4.0e6) {
         return None;
     }
@@ -118,12 +118,13 @@ pub(crate) struct Meta {
     /// Lattice spacing `h` and its inverse.
     pub(crate) spacing: f32,
     inv_spacing: f32,
-    /// `−i_min`: the lattice column of the table's first column.
+    /// `½ − i_min`, `cols`, `rows + ½`, `2·rows` and `rows`: see
+    /// [`Table::index`].
     col_offset: f32,
-    /// `cols − 0.5` and `rows − 0.5`: coordinates that round into the table
-    /// are below these.
-    col_limit: f32,
-    row_limit: f32,
+    cols_f: f32,
+    row_offset: f32,
+    row_end: f32,
+    rows: i32,
     cols: usize,
     len: usize,
     /// The polygon bounding the cone, for the update's scan.
@@ -138,8 +139,10 @@ impl Meta {
         spacing: 0.0,
         inv_spacing: 0.0,
         col_offset: 0.0,
-        col_limit: 0.0,
-        row_limit: 0.0,
+        cols_f: 0.0,
+        row_offset: 0.0,
+        row_end: 0.0,
+        rows: 0,
         cols: 0,
         len: 0,
         fan: FanShape::EMPTY,
@@ -163,8 +166,10 @@ impl<'p> PatternRef<'p> {
         Table {
             inv_spacing: m.inv_spacing,
             col_offset: m.col_offset,
-            col_limit: m.col_limit,
-            row_limit: m.row_limit,
+            cols_f: m.cols_f,
+            row_offset: m.row_offset,
+            row_end: m.row_end,
+            rows: m.rows,
             cols: m.cols,
             values: self.values,
         }
@@ -176,40 +181,48 @@ impl<'p> PatternRef<'p> {
 pub(crate) struct Table<'p> {
     inv_spacing: f32,
     col_offset: f32,
-    col_limit: f32,
-    row_limit: f32,
+    cols_f: f32,
+    row_offset: f32,
+    row_end: f32,
+    rows: i32,
     cols: usize,
     values: &'p [f32],
 }
 
 impl Table<'_> {
+    /// The index of the lattice entry nearest sensor-frame point `(u, v)`,
+    /// `None` outside the table.
+    ///
+    /// Rounding is half-up in the *signed* sensor frame, `j = ⌊v/h + ½⌋`,
+    /// before folding `j` onto the stored half (`|j|`): cell centres exactly
+    /// half-way between lattice rows (round-number poses) then step through
+    /// the rows one by one on both sides of the axis, instead of skipping or
+    /// doubling rows as rounding `|v|` would.
+    #[inline(always)]
+    pub(crate) fn index(&self, u: f32, v: f32) -> Option<usize> {
+        // fi = i − i_min + ½ + frac, ft = j + rows + ½ + frac, in lattice units.
+        let fi = u * self.inv_spacing + self.col_offset;
+        let ft = v * self.inv_spacing + self.row_offset;
+        // ⌊fi⌋ in [0, cols) and ⌊ft⌋ − rows in (−rows, rows); false for NaN.
+        // The ranges make both truncating casts exact floors.
+        if fi >= 0.0 && fi < self.cols_f && ft >= 1.0 && ft < self.row_end {
+            let i = fi as i32 as usize;
+            let j = ((ft as i32) - self.rows).unsigned_abs() as usize;
+            Some(j * self.cols + i)
+        } else {
+            None
+        }
+    }
+
     /// The pattern's log-odds `l0` at sensor-frame point `(u, v)`: the
     /// nearest lattice entry, `0` (Occup0 = 0.5) outside the table.
     #[inline(always)]
     pub(crate) fn lookup(&self, u: f32, v: f32) -> f32 {
-        // Column and row in lattice units, relative to the table's corner.
-        let fi = u * self.inv_spacing + self.col_offset;
-        let fj = v.abs() * self.inv_spacing;
-        // Inside the table after rounding (false for NaN).
-        if fi > -0.5 && fi < self.col_limit && fj < self.row_limit {
-            let idx = round_small(fj) * self.cols + round_small(fi);
-            self.values.get(idx).copied().unwrap_or(0.0)
-        } else {
-            0.0
+        match self.index(u, v) {
+            Some(idx) => self.values.get(idx).copied().unwrap_or(0.0),
+            None => 0.0,
         }
     }
-}
-
-/// `round(x)` (ties to even) for `-0.5 < x < 2²²`, in three instructions:
-/// adding 1.5·2²³ moves `x` into the binade where the f32 spacing is 1, so
-/// the rounded integer (plus 2²²) sits in the low mantissa bits. Rust's
-/// saturating `f32 as usize` costs a dozen instructions on x86 and this runs
-/// twice per visited cell. Out-of-range input gives a wrong but harmless
-/// index (the caller's `get` rejects it); it never panics.
-#[inline(always)]
-fn round_small(x: f32) -> usize {
-    const SHIFT: f32 = 12_582_912.0; // 1.5 · 2^23
-    ((x + SHIFT).to_bits() & 0x007F_FFFF).wrapping_sub(0x0040_0000) as usize
 }
 
 /// A sensor occupancy pattern in a fixed buffer of `N` entries
@@ -316,9 +329,11 @@ impl<const N: usize> Pattern<N> {
             oversample,
             spacing,
             inv_spacing: 1.0 / spacing,
-            col_offset: -(i_min as f32),
-            col_limit: cols as f32 - 0.5,
-            row_limit: rows as f32 - 0.5,
+            col_offset: 0.5 - i_min as f32,
+            cols_f: cols as f32,
+            row_offset: rows as f32 + 0.5,
+            row_end: 2.0 * rows as f32,
+            rows: rows as i32,
             cols,
             len: needed,
             fan: FanShape::new(0.5 * fov.angle()),
@@ -467,9 +482,10 @@ mod tests {
             let n = pattern_capacity(&SONAR, cs, k);
             let p: Pattern<20_000> = Pattern::new(&SONAR, cs, k).unwrap();
             assert_eq!(p.len(), n, "cs={cs} K={k}");
-            // Symmetry: the value at -v is the value at v.
-            for (u, v) in [(1.0, 0.2), (1.7, 0.31), (0.6, 0.1)] {
-                assert_eq!(p.occup0(u, v), p.occup0(u, -v));
+            // Symmetry: the value at -v is the value at v (away from ties,
+            // which round half-up in the signed frame).
+            for (u, v) in [(1.0, 0.203), (1.7, 0.313), (0.6, 0.1003)] {
+                assert_eq!(p.occup0(u, v), p.occup0(u, -v), "cs={cs} K={k} ({u}, {v})");
             }
             // No cell of the cone was cut off: the lattice row and column just
             // past the table do not overlap the field of view.
@@ -529,19 +545,35 @@ mod tests {
     }
 
     #[test]
-    fn round_small_is_nearest() {
-        for (x, want) in [
-            (-0.49f32, 0usize),
-            (0.0, 0),
-            (0.49, 0),
-            (0.51, 1),
-            (1.5, 2),
-            (2.5, 2),
-            (7.7, 8),
-            (4_000_000.2, 4_000_000),
-        ] {
-            assert_eq!(round_small(x), want, "{x}");
+    fn nearest_entry_and_ties() {
+        let p: Pattern<512> = Pattern::new(&SONAR, 0.1, 1).unwrap();
+        let t = p.as_ref().table();
+        let cols = p.meta.cols;
+        // (u, v) -> (column, |row|): nearest lattice point, ties half-up in
+        // the signed frame.
+        let table = [
+            ((0.0, 0.0), Some((0, 0))),
+            ((0.149, 0.049), Some((1, 0))),
+            ((0.151, -0.051), Some((2, 1))),
+            ((1.0, 0.25), Some((10, 3))),  // +2.5 h -> 3
+            ((1.0, -0.25), Some((10, 2))), // -2.5 h -> -2
+            ((1.0, 0.15), Some((10, 2))),  // +1.5 h -> 2
+            ((1.0, -0.15), Some((10, 1))), // -1.5 h -> -1
+            ((1.0, 0.05), Some((10, 1))),
+            ((1.0, -0.05), Some((10, 0))),
+            ((-0.051, 0.0), None),
+            ((5.0, 0.0), None),
+            ((1.0, 5.0), None),
+            ((f32::NAN, 0.0), None),
+        ];
+        for ((u, v), want) in table {
+            assert_eq!(t.index(u, v), want.map(|(i, j)| j * cols + i), "({u}, {v})");
         }
+        // Half-way centres step through the rows one by one.
+        let rows: heapless::Vec<usize, 8> = (-3..3)
+            .map(|k| t.index(1.0, (k as f32 + 0.5) * 0.1).unwrap() / cols)
+            .collect();
+        assert_eq!(&rows[..], &[2, 1, 0, 1, 2, 3]);
     }
 
     #[test]
