@@ -7,20 +7,24 @@
 //!
 //! 1. clip the rectangle by the two half-planes bounding the wedge
 //!    (Sutherland–Hodgman; a convex polygon of at most 6 vertices);
-//! 2. integrate that convex polygon against the disk with Green's theorem: the
-//!    signed area of `triangle(apex, a, b) ∩ disk` summed over the polygon's
-//!    edges `(a, b)`, each term a triangle and at most two circular sectors.
+//! 2. walk the boundary of that polygon ∩ disk: the parts of its edges
+//!    inside the disk, joined by arcs; the area is the shoelace sum of those
+//!    points (taken relative to the cell's centre, so that every product is
+//!    of cell-sized numbers) plus one circular segment per arc, computed from
+//!    its chord.
 //!
-//! No sampling is involved. In f32 the result is accurate to about
-//! `1e-6 · r · (|x| + |y|)` square metres for a rectangle near `(x, y)`; for the
-//! paper's sonar (`r = 2 m`) at 2 cm cells that is below `1e-4` of a cell's
-//! area, as the property test `tests/area.rs` checks against dense sampling.
+//! No sampling is involved. In f32 the result is within `1e-5` of a cell's
+//! area for the paper's sonar (`r = 2 m`) at 10, 5 and 2 cm cells, wherever
+//! the sensor is in the world: measured worst 2.5e-6, 4.4e-6 and 1.0e-5 of a
+//! cell against column integration in f64
+//! (`cargo test --release --test area -- --ignored --nocapture`), and checked
+//! against dense sampling by the property tests in `tests/area.rs`.
 //! Rectangles entirely inside the sector return their exact area and
 //! rectangles that do not reach the disk return exactly `0`, so cells that are
 //! wholly seen or wholly unseen get exact `Occup0` values of `0` and `0.5`.
 //!
-//! Cost: about 60 floating-point operations and at most four `atan2f` and
-//! four `sqrtf` per call. It runs only while a pattern is built (once per
+//! Cost: about 100 floating-point operations, a few `sqrtf` and at most two
+//! `asinf` per call. It runs only while a pattern is built (once per
 //! sensor type), never per reading.
 
 use crate::{FieldOfView, Pose};
@@ -134,14 +138,10 @@ impl Sector {
         poly = poly.clip(self.start);
         // Right of `end`: the half-plane cross(end, p) <= 0, i.e. left of -end.
         poly = poly.clip((-self.end.0, -self.end.1));
-        let mut area = 0.0f32;
-        let n = poly.len;
-        for k in 0..n {
-            let a = poly.get(k);
-            let b = poly.get(if k + 1 == n { 0 } else { k + 1 });
-            area += triangle_disk_area(a, b, self.radius);
-        }
-        area.max(0.0).min(rect.area())
+        let centre = (0.5 * (rect.x0 + rect.x1), 0.5 * (rect.y0 + rect.y1));
+        disk_area(&poly, self.radius, centre)
+            .max(0.0)
+            .min(rect.area())
     }
 }
 
@@ -153,40 +153,98 @@ fn dot(a: (f32, f32), b: (f32, f32)) -> f32 {
     a.0 * b.0 + a.1 * b.1
 }
 
-/// Signed area of `triangle(origin, a, b) ∩ disk(origin, r)`: positive when
-/// `a → b` turns counter-clockwise around the origin.
-fn triangle_disk_area(a: (f32, f32), b: (f32, f32), r: f32) -> f32 {
+/// Area of `poly ∩ disk(origin, r)` for a convex, counter-clockwise `poly`
+/// lying in a wedge of at most π at the origin.
+///
+/// The boundary of the intersection is walked edge by edge: the parts of
+/// edges inside the disk, joined by arcs of the circle. Its area is the
+/// shoelace sum over those points — taken relative to `local` (the cell's
+/// centre), so that every product is of cell-sized numbers — plus, for each
+/// arc, the circular segment between the arc and its chord. Summing cross
+/// products about the disk's centre instead (Green's theorem about the
+/// apex) cancels terms of size `ρ²` down to a cell's area and loses about
+/// `ε·ρ²`: 5e-4 of a 2 cm cell 2 m out.
+fn disk_area(poly: &Poly, r: f32, local: (f32, f32)) -> f32 {
     let r2 = r * r;
-    let sector = |u: (f32, f32), v: (f32, f32)| 0.5 * r2 * libm::atan2f(cross(u, v), dot(u, v));
-    let inside_a = dot(a, a) <= r2;
-    let inside_b = dot(b, b) <= r2;
-    if inside_a && inside_b {
-        return 0.5 * cross(a, b);
+    // Boundary points relative to `local`; the flag marks a point where the
+    // boundary leaves an edge for the circle. At most two points per edge.
+    let mut pts = [((0.0f32, 0.0f32), false); 16];
+    let mut len = 0usize;
+    let mut push = |p: (f32, f32), exit: bool| {
+        if let Some(slot) = pts.get_mut(len) {
+            *slot = ((p.0 - local.0, p.1 - local.1), exit);
+            len += 1;
+        }
+    };
+    let n = poly.len;
+    for k in 0..n {
+        let a = poly.get(k);
+        let b = poly.get(if k + 1 == n { 0 } else { k + 1 });
+        let inside_a = dot(a, a) <= r2;
+        let d = (b.0 - a.0, b.1 - a.1);
+        let qa = dot(d, d);
+        // |a + t d|² = r²  ⇔  qa t² + 2 qb t + qc = 0, roots t1 <= t2; the
+        // edge is inside the disk for t in [t1, t2].
+        let qb = dot(a, d);
+        let qc = dot(a, a) - r2;
+        let disc = qb * qb - qa * qc;
+        let (t1, t2) = if qa > 0.0 && disc > 0.0 {
+            let s = libm::sqrtf(disc);
+            ((-qb - s) / qa, (-qb + s) / qa)
+        } else {
+            // A degenerate edge, or a line that misses or grazes the circle:
+            // the edge is inside at most at a single point.
+            (0.0, 0.0)
+        };
+        let at = |t: f32| (a.0 + d.0 * t, a.1 + d.1 * t);
+        if inside_a {
+            if qa <= 0.0 {
+                push(a, false);
+            } else if t2 <= 0.0 {
+                // `a` is on the circle and the edge leaves the disk there.
+                push(a, true);
+            } else {
+                push(a, false);
+                if t2 < 1.0 {
+                    push(at(t2), true);
+                }
+            }
+        } else if t2 > 0.0 && t1 < 1.0 {
+            // Enters at t1 (clamped to a for a point a hair outside).
+            push(at(t1.max(0.0)), false);
+            if t2 < 1.0 {
+                push(at(t2), true);
+            }
+        }
     }
-    let d = (b.0 - a.0, b.1 - a.1);
-    let qa = dot(d, d);
-    if qa <= 0.0 {
-        return 0.0;
+    let pts = pts.get(..len).unwrap_or(&[]);
+    let mut area = 0.0f32;
+    let mut prev = pts.last().copied().unwrap_or(((0.0, 0.0), false));
+    for &p in pts {
+        area += 0.5 * cross(prev.0, p.0);
+        if prev.1 {
+            area += segment_area(prev.0, p.0, r);
+        }
+        prev = p;
     }
-    // |a + t d|² = r²  ⇔  qa t² + 2 qb t + qc = 0
-    let qb = dot(a, d);
-    let qc = dot(a, a) - r2;
-    let disc = qb * qb - qa * qc;
-    if disc <= 0.0 {
-        return sector(a, b);
-    }
-    let s = libm::sqrtf(disc);
-    let t1 = ((-qb - s) / qa).max(0.0);
-    let t2 = ((-qb + s) / qa).min(1.0);
-    if t1 >= t2 {
-        // The chord lies outside the segment: the segment is outside the disk.
-        return sector(a, b);
-    }
-    let p1 = (a.0 + d.0 * t1, a.1 + d.1 * t1);
-    let p2 = (a.0 + d.0 * t2, a.1 + d.1 * t2);
-    let head = if inside_a { 0.0 } else { sector(a, p1) };
-    let tail = if inside_b { 0.0 } else { sector(p2, b) };
-    head + 0.5 * cross(p1, p2) + tail
+    area
+}
+
+/// Area between the chord `p → q` of a circle of radius `r` and the arc it
+/// cuts off, for an arc of at most a half circle: `r²/2 · (θ − sin θ)` with
+/// `θ = 2·asin(|q − p| / 2r)` from the chord, accurate for short chords; a
+/// series replaces `θ − sin θ` where the difference would cancel.
+fn segment_area(p: (f32, f32), q: (f32, f32), r: f32) -> f32 {
+    let chord = libm::sqrtf((q.0 - p.0) * (q.0 - p.0) + (q.1 - p.1) * (q.1 - p.1));
+    let theta = 2.0 * libm::asinf((0.5 * chord / r).min(1.0));
+    let t2 = theta * theta;
+    let excess = if theta < 0.5 {
+        // θ³/6 − θ⁵/120 + θ⁷/5040; the next term is below 2e-9 of θ³/6.
+        theta * t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0))
+    } else {
+        theta - libm::sinf(theta)
+    };
+    0.5 * r * r * excess
 }
 
 /// A convex polygon of at most 8 vertices in a fixed buffer.

@@ -28,8 +28,8 @@
 //! cell, is documented in the README; a larger `K` reduces it at `K²` times
 //! the memory.
 //!
-//! Cost: building takes one exact area per entry (about 60 flops and a few
-//! `atan2f`) — done once. Memory: `4 · capacity` bytes of values plus a
+//! Cost: building takes one exact area per entry (about 100 flops, a few
+//! `sqrtf` and `asinf` for entries on the arc) — done once. Memory: `4 · capacity` bytes of values plus a
 //! 52-byte header (64 on a 64-bit host); [`pattern_capacity`] gives the
 //! entries needed.
 
@@ -397,10 +397,11 @@ impl<const N: usize> Pattern<N> {
     }
 }
 
-/// Covered fractions closer than this to 0 or 1 are f32 rounding noise of
-/// the exact area (its accuracy is about `1e-6` of a cell, see
-/// [`crate::area`]) and are snapped, so that the pattern has no entries with
-/// `Occup0 = 0.5 − 1e-7`-style phantom evidence.
+/// Covered fractions closer than this to 0 or 1 are snapped to 0 or 1: the
+/// exact area's f32 rounding error is up to `1e-5` of a cell (see
+/// [`crate::area`]), so such fractions are indistinguishable from rounding
+/// noise, and snapping them leaves no phantom evidence (`Occup0 = 0.5 − 5e-6`)
+/// in cells that do not overlap the cone.
 pub const FRACTION_EPSILON: f32 = 1e-5;
 
 fn snap(fraction: f32) -> f32 {

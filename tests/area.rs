@@ -451,18 +451,18 @@ proptest! {
     }
 }
 
-/// `src/area.rs` documents: "for the paper's sonar (`r = 2 m`) at 2 cm cells
-/// that is below `1e-4` of a cell's area, as the property test
-/// `tests/area.rs` checks against dense sampling".
+/// `src/area.rs` documents that the area is within `1e-5` of a cell's area
+/// for the paper's sonar at 2 cm cells.
 ///
-/// Minimal counter-example: the sensor at the origin with heading 0 (the
-/// pattern's own frame), the 2 cm cell centred at (1.77, −0.31). The cell is
+/// The case that showed the first implementation (Green's theorem about the
+/// apex) off by 1.7e-4 of a cell: the sensor at the origin with heading 0
+/// (the pattern's own frame), the 2 cm cell centred at (1.77, −0.31). The cell is
 /// wholly inside the disk (its far corner is 1.81 m away) and is cut only by
 /// the lower straight edge `y = −tan(α/2)·x`, which crosses it from x0 to x1
 /// inside `(y0, y1)`; so the covered area is, in closed form,
 /// `∫ (y1 + tan(α/2)·x) dx = y1·(x1 − x0) + tan(α/2)·(x1² − x0²)/2`.
 #[test]
-fn paper_sonar_2cm_cell_within_documented_1e4_of_cell_area() {
+fn paper_sonar_2cm_cell_within_documented_1e5_of_cell_area() {
     let fov = FieldOfView::POLAROID_6500;
     let (cx, cy, side) = (1.77f32, -0.31f32, 0.02f32);
     let got = f64::from(cone_square_area(
@@ -494,8 +494,58 @@ fn paper_sonar_2cm_cell_within_documented_1e4_of_cell_area() {
 
     let err = (got - exact).abs() / (s * s);
     assert!(
-        err < 1e-4,
+        err < 1e-5,
         "cone_square_area = {got:e}, exact = {exact:e}: error {err:e} of the cell's area \
-         (documented: below 1e-4)"
+         (documented: within 1e-5)"
     );
+}
+
+/// Measured f32 accuracy of `cone_square_area` for the paper's sonar, in
+/// units of the cell's area, against column integration with 2¹⁴ columns
+/// (the section length is continuous and piecewise smooth, so the midpoint
+/// rule's error is of order side²/k², far below what is measured here).
+/// Run: `cargo test --release --test area -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn report_accuracy() {
+    let fov = FieldOfView::POLAROID_6500;
+    println!("| cell | sensor frame | max error / cell area | mean |");
+    println!("|---|---|---|---|");
+    for side in [0.1f32, 0.05, 0.02] {
+        for (frame, sx, sy, theta) in [
+            ("pattern (0, 0, 0°)", 0.0f32, 0.0f32, 0.0f32),
+            ("world (3.7, -2.1, 37°)", 3.7, -2.1, 0.65),
+        ] {
+            let (mut max, mut sum, mut n) = (0.0f64, 0.0f64, 0usize);
+            for k in 0..4000u32 {
+                let u = |m: u32| {
+                    f64::from((k.wrapping_mul(2_654_435_761).wrapping_add(m * 40_503)) % 10_007)
+                        / 10_007.0
+                };
+                let c = make_case(
+                    fov.max_range(),
+                    20.0,
+                    side,
+                    theta,
+                    sx,
+                    sy,
+                    (k % 4) as u8,
+                    (u(1), u(2), u(3)),
+                );
+                let exact = c.integrated(1 << 14);
+                if exact <= 0.0 && c.area() <= 0.0 {
+                    continue;
+                }
+                let e = (c.area() - exact).abs() / c.s().powi(2);
+                max = max.max(e);
+                sum += e;
+                n += 1;
+            }
+            println!(
+                "| {:.0} cm | {frame} | {max:.1e} | {:.1e} |",
+                side * 100.0,
+                sum / n.max(1) as f64
+            );
+        }
+    }
 }
