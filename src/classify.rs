@@ -164,8 +164,8 @@ impl Bands {
     }
 
     /// Eq. 2 and 3 in log-odds for a cell at squared distance `d2` whose
-    /// pattern value is `l0`.
-    #[inline(always)]
+    /// pattern value is `l0`: the float reference of [`FixedBands`].
+    #[cfg(test)]
     pub(crate) fn log_odds(&self, d2: f32, l0: f32) -> f32 {
         if d2 <= self.free {
             l0
@@ -176,9 +176,45 @@ impl Bands {
         }
     }
 
+    /// The same bands for squared distances in fixed-point units (metres
+    /// times `scale`), saturating: no echo becomes `i64::MAX`, "never free"
+    /// stays negative.
+    pub(crate) fn fixed(&self, scale: f32) -> FixedBands {
+        let s2 = scale * scale;
+        FixedBands {
+            free: (self.free * s2) as i64,
+            occupied: (self.occupied * s2) as i64,
+        }
+    }
+
     /// The largest distance at which a cell can be free or occupied.
     pub(crate) fn reach(&self) -> f32 {
         libm::sqrtf(self.occupied)
+    }
+}
+
+/// [`Bands`] in fixed point, for the update loop (see `pattern::Table`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct FixedBands {
+    free: i64,
+    occupied: i64,
+}
+
+impl FixedBands {
+    /// Eq. 2 and 3 in log-odds for the cell at fixed-point sensor-frame
+    /// coordinates `(u, v)`: `Dc² = u² + v²` exactly in `i64` (coordinates are
+    /// below 2^29), its pattern value from `table`.
+    #[inline(always)]
+    pub(crate) fn log_odds(&self, u: i32, v: i32, table: &crate::pattern::Table<'_>) -> f32 {
+        let d2 = i64::from(u) * i64::from(u) + i64::from(v) * i64::from(v);
+        let l0 = table.lookup(u, v);
+        if d2 <= self.free {
+            l0
+        } else if d2 < self.occupied {
+            -l0
+        } else {
+            0.0
+        }
     }
 }
 
@@ -277,5 +313,29 @@ mod tests {
             }
         }
         assert_eq!(Bands::new(Reading::Ignored, CS), None);
+    }
+
+    /// The fixed-point bands the update uses classify like the float ones,
+    /// away from the band edges (within 1e-6 m of which rounding may differ).
+    #[test]
+    fn fixed_bands_agree_with_float_bands() {
+        let fov = FieldOfView::POLAROID_6500;
+        let p: crate::Pattern<512> = crate::Pattern::new(&fov, CS, 1).unwrap();
+        let t = p.as_ref().table();
+        for reading in [Reading::Echo(1.0), Reading::Echo(0.03), Reading::NoEcho] {
+            let b = Bands::new(reading, CS).unwrap();
+            let f = b.fixed(t.scale);
+            for k in 0..2000 {
+                let (u, v) = (k as f32 * 0.00107, (k % 37) as f32 * 0.0093 - 0.17);
+                let d = libm::sqrtf(u * u + v * v);
+                let near_edge = |e: f32| (d * d - e).abs() < 4e-6 * (1.0 + d);
+                if near_edge(b.free) || near_edge(b.occupied) {
+                    continue;
+                }
+                let (ui, vi) = (t.to_fixed(u), t.to_fixed(v));
+                let want = b.log_odds(u * u + v * v, t.lookup(ui, vi));
+                assert_eq!(f.log_odds(ui, vi, &t), want, "{reading:?} ({u}, {v})");
+            }
+        }
     }
 }

@@ -35,7 +35,6 @@
 
 use crate::area::{Rect, Sector};
 use crate::bayes::log_odds_unchecked;
-use crate::update::FanShape;
 use crate::{Error, FieldOfView};
 
 /// Largest oversampling factor `K` accepted by [`Pattern::build`].
@@ -115,20 +114,18 @@ pub(crate) struct Meta {
     pub(crate) fov: FieldOfView,
     pub(crate) cell_size: f32,
     pub(crate) oversample: u32,
-    /// Lattice spacing `h` and its inverse.
+    /// Lattice spacing `h`.
     pub(crate) spacing: f32,
-    inv_spacing: f32,
-    /// `½ − i_min`, `cols`, `rows + ½`, `2·rows` and `rows`: see
-    /// [`Table::index`].
-    col_offset: f32,
-    cols_f: f32,
-    row_offset: f32,
-    row_end: f32,
+    /// First lattice column of the table, and its number of rows.
+    i_min: i32,
     rows: i32,
+    /// Fixed-point fraction bits and metres-to-fixed scale: see [`Table`].
+    frac: u32,
+    scale: f32,
     cols: usize,
     len: usize,
-    /// The polygon bounding the cone, for the update's scan.
-    pub(crate) fan: FanShape,
+    /// `(sin, cos)` of half the perception angle, for the update's scan.
+    pub(crate) half_angle: (f32, f32),
 }
 
 impl Meta {
@@ -137,15 +134,13 @@ impl Meta {
         cell_size: 0.0,
         oversample: 0,
         spacing: 0.0,
-        inv_spacing: 0.0,
-        col_offset: 0.0,
-        cols_f: 0.0,
-        row_offset: 0.0,
-        row_end: 0.0,
+        i_min: 0,
         rows: 0,
+        frac: 0,
+        scale: 0.0,
         cols: 0,
         len: 0,
-        fan: FanShape::EMPTY,
+        half_angle: (0.0, 0.0),
     };
 }
 
@@ -163,35 +158,58 @@ impl<'p> PatternRef<'p> {
     #[inline(always)]
     pub(crate) fn table(&self) -> Table<'p> {
         let m = self.meta;
+        let one = 1i32 << m.frac;
         Table {
-            inv_spacing: m.inv_spacing,
-            col_offset: m.col_offset,
-            cols_f: m.cols_f,
-            row_offset: m.row_offset,
-            row_end: m.row_end,
+            frac: m.frac,
+            scale: m.scale,
+            col_bias: (one >> 1).wrapping_add((-m.i_min).wrapping_mul(one)),
+            row_bias: (one >> 1).wrapping_add(m.rows.wrapping_mul(one)),
+            cols: m.cols as u32,
             rows: m.rows,
-            cols: m.cols,
             values: self.values,
         }
     }
 }
 
-/// The pattern's values and the constants to index them.
+/// The largest fixed-point coordinate the table handles, `2^29`: sums of two
+/// stay inside `i32` and squares of two inside `i64`.
+const FIXED_LIMIT: f32 = 536_870_912.0;
+
+/// The pattern's values and the constants to index them, in fixed point.
+///
+/// Sensor-frame coordinates are carried as integers in units of `h / 2^frac`
+/// (`h` the lattice spacing), so that the update loop steps along a row with
+/// integer adds and finds the nearest lattice entry with a shift: no
+/// float-to-integer conversion per cell (a dozen instructions on x86, and a
+/// soft-float call on a Cortex-M0). `frac` is chosen per pattern so that
+/// every coordinate the update visits stays below [`FIXED_LIMIT`].
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Table<'p> {
-    inv_spacing: f32,
-    col_offset: f32,
-    cols_f: f32,
-    row_offset: f32,
-    row_end: f32,
+    pub(crate) frac: u32,
+    /// `2^frac / h`: metres to fixed-point units.
+    pub(crate) scale: f32,
+    /// `(½ − i_min)·2^frac` and `(rows + ½)·2^frac`: see [`Table::index`].
+    col_bias: i32,
+    row_bias: i32,
+    cols: u32,
     rows: i32,
-    cols: usize,
     values: &'p [f32],
 }
 
 impl Table<'_> {
-    /// The index of the lattice entry nearest sensor-frame point `(u, v)`,
-    /// `None` outside the table.
+    /// Metres to fixed-point units, rounded and saturated at
+    /// `±FIXED_LIMIT` (NaN becomes 0; callers pass finite values).
+    #[inline]
+    pub(crate) fn to_fixed(&self, x: f32) -> i32 {
+        let y = x * self.scale;
+        let y = if y > -FIXED_LIMIT { y } else { -FIXED_LIMIT };
+        let y = if y < FIXED_LIMIT { y } else { FIXED_LIMIT };
+        // Round half away from zero; the bounds keep the cast exact.
+        (y + if y < 0.0 { -0.5 } else { 0.5 }) as i32
+    }
+
+    /// The index of the lattice entry nearest sensor-frame point `(u, v)`
+    /// (fixed point), `None` outside the table.
     ///
     /// Rounding is half-up in the *signed* sensor frame, `j = ⌊v/h + ½⌋`,
     /// before folding `j` onto the stored half (`|j|`): cell centres exactly
@@ -199,25 +217,22 @@ impl Table<'_> {
     /// the rows one by one on both sides of the axis, instead of skipping or
     /// doubling rows as rounding `|v|` would.
     #[inline(always)]
-    pub(crate) fn index(&self, u: f32, v: f32) -> Option<usize> {
-        // fi = i − i_min + ½ + frac, ft = j + rows + ½ + frac, in lattice units.
-        let fi = u * self.inv_spacing + self.col_offset;
-        let ft = v * self.inv_spacing + self.row_offset;
-        // ⌊fi⌋ in [0, cols) and ⌊ft⌋ − rows in (−rows, rows); false for NaN.
-        // The ranges make both truncating casts exact floors.
-        if fi >= 0.0 && fi < self.cols_f && ft >= 1.0 && ft < self.row_end {
-            let i = fi as i32 as usize;
-            let j = ((ft as i32) - self.rows).unsigned_abs() as usize;
-            Some(j * self.cols + i)
+    pub(crate) fn index(&self, u: i32, v: i32) -> Option<usize> {
+        // ⌊u/h + ½⌋ − i_min and ⌊v/h + ½⌋ + rows, by arithmetic shifts.
+        let i = u.wrapping_add(self.col_bias) >> self.frac;
+        let j = (v.wrapping_add(self.row_bias) >> self.frac).wrapping_sub(self.rows);
+        // i in [0, cols) and |j| < rows; negative i wraps to a huge u32.
+        if (i as u32) < self.cols && j.unsigned_abs() < self.rows as u32 {
+            Some(j.unsigned_abs() as usize * self.cols as usize + i as usize)
         } else {
             None
         }
     }
 
-    /// The pattern's log-odds `l0` at sensor-frame point `(u, v)`: the
-    /// nearest lattice entry, `0` (Occup0 = 0.5) outside the table.
+    /// The pattern's log-odds `l0` at sensor-frame point `(u, v)` (fixed
+    /// point): the nearest lattice entry, `0` (Occup0 = 0.5) outside.
     #[inline(always)]
-    pub(crate) fn lookup(&self, u: f32, v: f32) -> f32 {
+    pub(crate) fn lookup(&self, u: i32, v: i32) -> f32 {
         match self.index(u, v) {
             Some(idx) => self.values.get(idx).copied().unwrap_or(0.0),
             None => 0.0,
@@ -309,6 +324,7 @@ impl<const N: usize> Pattern<N> {
             });
         }
         let spacing = cell_size / oversample as f32;
+        let frac = fixed_fraction_bits(fov.max_range(), cell_size, oversample);
         let sector = Sector::new(fov.max_range(), 0.0, fov.angle());
         for (k, slot) in self.values.iter_mut().enumerate() {
             *slot = if k < needed {
@@ -328,15 +344,13 @@ impl<const N: usize> Pattern<N> {
             cell_size,
             oversample,
             spacing,
-            inv_spacing: 1.0 / spacing,
-            col_offset: 0.5 - i_min as f32,
-            cols_f: cols as f32,
-            row_offset: rows as f32 + 0.5,
-            row_end: 2.0 * rows as f32,
+            i_min,
             rows: rows as i32,
+            frac,
+            scale: (1u32 << frac) as f32 / spacing,
             cols,
             len: needed,
-            fan: FanShape::new(0.5 * fov.angle()),
+            half_angle: libm::sincosf(0.5 * fov.angle()),
         };
         Ok(())
     }
@@ -387,7 +401,10 @@ impl<const N: usize> Pattern<N> {
     /// `Occup0` (Eq. 1) at sensor-frame point `(u, v)` metres, as the update
     /// uses it: the value of the nearest lattice entry, `0.5` outside.
     pub fn occup0(&self, u: f32, v: f32) -> f32 {
-        crate::bayes::probability(self.as_ref().table().lookup(u, v))
+        {
+            let t = self.as_ref().table();
+            crate::bayes::probability(t.lookup(t.to_fixed(u), t.to_fixed(v)))
+        }
     }
 
     /// The stored log-odds `l0` of entry `(i, j)` (`j >= 0` rows, `i` from
@@ -395,6 +412,20 @@ impl<const N: usize> Pattern<N> {
     pub fn values(&self) -> &[f32] {
         self.as_ref().values
     }
+}
+
+/// Fraction bits of the fixed-point sensor-frame coordinates (see
+/// [`Table`]): as many as keep every coordinate the update visits — up to
+/// `r + 2·Cs` from the sensor, and the table's biases — below 2^29, at most
+/// 20 (a millionth of a lattice step).
+fn fixed_fraction_bits(max_range: f32, cell_size: f32, oversample: u32) -> u32 {
+    // In lattice steps; table sides are below 4e6 < 2^22, so this is >= 7.
+    let steps = (max_range + 2.0 * cell_size) / cell_size * oversample as f32 + 4.0;
+    let mut frac = 20;
+    while frac > 0 && steps * (1u32 << frac) as f32 >= FIXED_LIMIT {
+        frac -= 1;
+    }
+    frac
 }
 
 /// Covered fractions closer than this to 0 or 1 are snapped to 0 or 1: the
@@ -568,11 +599,16 @@ mod tests {
             ((f32::NAN, 0.0), None),
         ];
         for ((u, v), want) in table {
-            assert_eq!(t.index(u, v), want.map(|(i, j)| j * cols + i), "({u}, {v})");
+            let got = t.index(t.to_fixed(u), t.to_fixed(v));
+            assert_eq!(got, want.map(|(i, j)| j * cols + i), "({u}, {v})");
         }
         // Half-way centres step through the rows one by one.
         let rows: heapless::Vec<usize, 8> = (-3..3)
-            .map(|k| t.index(1.0, (k as f32 + 0.5) * 0.1).unwrap() / cols)
+            .map(|k| {
+                t.index(t.to_fixed(1.0), t.to_fixed((k as f32 + 0.5) * 0.1))
+                    .unwrap()
+                    / cols
+            })
             .collect();
         assert_eq!(&rows[..], &[2, 1, 0, 1, 2, 3]);
     }

@@ -2,34 +2,38 @@
 //! the sensor's pose, classify each covered global cell (Eq. 2), take its
 //! occupancy (Eq. 3) and fuse it (Eq. 5).
 //!
-//! **Which cells are visited.** The grid is scanned row by row; in each row
-//! only the cells whose centre can take a non-zero pattern value are
-//! visited: the cone, cut at `min(r, S + Cs/2)` (cells farther than
-//! `S + Cs/2` are unknown and unchanged), dilated by `(Cs + h)/√2` (a
-//! centre that far from the cone can still round to a lattice entry whose
-//! cell overlaps it). That region is bounded by a convex polygon around the
-//! cone, and its extent on each row is computed from the polygon's edges.
-//! The work per reading is therefore proportional to the cells the pattern
-//! covers (about `1.5×` for the paper's sonar at 10 cm; see the README),
-//! never to the map size.
+//! **Which cells are visited.** A lattice entry is non-zero only if its
+//! `Cs`-cell meets the cone, and a global cell takes the entry within `h/2`
+//! of its centre along each sensor axis, so the centres that can change lie
+//! in the cone dilated by a sensor-aligned square of half-side
+//! `t = (Cs + h)/2`, and no farther than `S + Cs/2` from the sensor (beyond
+//! that, Eq. 2 says unknown). The grid is scanned row by row; each row's
+//! interval is cut by three half-planes (the cone's two edges and the line
+//! behind the sensor, each moved out by the dilation) and by the chord of
+//! that circle: O(1) per row, no division. The work per reading is therefore
+//! proportional to the cells the pattern covers (1.2× to 1.5× of them are
+//! visited for the paper's sonar), never to the map size.
 //!
-//! **Per visited cell**: the centre's sensor-frame coordinates `(u, v)`
-//! (two multiply-adds from the row's start), one table load (nearest lattice
-//! entry), `Dc² = u² + v²` against the reading's bands, one add and a clamp.
-//! No square root, logarithm, division or branch on memory contents.
+//! **Per visited cell**: the centre's sensor-frame coordinates `(u, v)` in
+//! fixed point (two integer adds from the previous cell), the nearest lattice
+//! entry by two shifts, `Dc² = u² + v²` in `i64` against the reading's bands,
+//! one add and a clamp. No square root, logarithm, division or float-to-int
+//! conversion.
 //!
 //! **Classification uses the global cell's own centre.** Eq. 2 is evaluated
-//! with `Dc` the exact distance from the sensor to the centre of the global
-//! cell being updated; only `Occup0` comes from the pattern. This choice keeps
-//! the obstacle arc where the echo put it whatever the sensor's heading, and
-//! the interpolation error confined to the cone's edges.
+//! with `Dc` the distance from the sensor to the centre of the global cell
+//! being updated; only `Occup0` comes from the pattern. This choice keeps the
+//! obstacle arc where the echo put it whatever the sensor's heading, and the
+//! interpolation error confined to the cone's edges.
 //!
 //! Cells that would be changed but lie outside the map are skipped and
 //! counted in [`Update::off_map`].
 
-use crate::classify::{Bands, Reading};
+use crate::classify::{Bands, FixedBands, Reading};
 use crate::grid::GridViewMut;
+use crate::grid::Layout;
 use crate::pattern::PatternRef;
+use crate::pattern::Table;
 use crate::{Error, Pattern, Pose};
 
 /// What one reading did to the map.
@@ -81,43 +85,6 @@ impl GridViewMut<'_> {
     }
 }
 
-/// The largest number of arc vertices of the polygon bounding the cone.
-const MAX_ARC: usize = 9;
-
-/// The shape of a convex polygon containing a sector of unit radius on the
-/// +x axis: arc vertices at angles `−half + k·step`, pushed out by
-/// `1 / cos(step/2)` so that every chord is tangent to the arc. Computed once
-/// per pattern; a reading only rotates and scales it (no trigonometry).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct FanShape {
-    dirs: [(f32, f32); MAX_ARC],
-    len: usize,
-}
-
-impl FanShape {
-    pub(crate) const EMPTY: FanShape = FanShape {
-        dirs: [(0.0, 0.0); MAX_ARC],
-        len: 0,
-    };
-
-    /// For a sector of half-angle `half` (`0 < half <= π/2`).
-    pub(crate) fn new(half: f32) -> Self {
-        // At most 8 arc steps of at most π/8 each.
-        let steps = libm::ceilf(2.0 * half / (core::f32::consts::PI / 8.0))
-            .max(1.0)
-            .min(8.0);
-        let step = 2.0 * half / steps;
-        let outer = 1.0 / libm::cosf(0.5 * step);
-        let mut dirs = [(0.0, 0.0); MAX_ARC];
-        let n = steps as usize + 1;
-        for (k, d) in dirs.iter_mut().take(n).enumerate() {
-            let (s, c) = libm::sincosf(-half + k as f32 * step);
-            *d = (outer * c, outer * s);
-        }
-        FanShape { dirs, len: n }
-    }
-}
-
 /// `min` and `max` as single `minss` / `maxss`: NaN handling is not needed
 /// here (the scan's inputs are validated) and `f32::min` costs five
 /// instructions on x86.
@@ -131,81 +98,69 @@ fn fmax(a: f32, b: f32) -> f32 {
     if a > b { a } else { b }
 }
 
-/// One edge of the polygon, from its lower end `(x0, y0)` to `y1 >= y0`.
-#[derive(Debug, Clone, Copy, Default)]
-struct Edge {
-    y0: f32,
-    y1: f32,
-    x0: f32,
-    /// `dx/dy`, 0 for a horizontal edge (its ends are covered by the
-    /// neighbouring edges).
-    slope: f32,
+/// A half-plane `nx·dx + ny·dy + off >= 0` in world offsets `(dx, dy)` from
+/// the sensor, with `1/nx` for cutting a row without dividing.
+#[derive(Debug, Clone, Copy)]
+struct HalfPlane {
+    nx: f32,
+    ny: f32,
+    off: f32,
+    inv_nx: f32,
 }
 
-/// The polygon of a [`FanShape`] placed in the world (apex, then the arc),
-/// as edges ready for per-row intersection without divisions.
-struct Fan {
-    edges: [Edge; MAX_ARC + 1],
-    len: usize,
-    y_lo: f32,
-    y_hi: f32,
+impl HalfPlane {
+    /// The sensor-frame half-plane `n·(u, v) >= −t·(|n.u| + |n.v|)` (the
+    /// half-plane `n·p >= 0` dilated by the sensor-aligned square of
+    /// half-side `t`), in world offsets for a sensor heading `(sin, cos)`.
+    fn new(n: (f32, f32), t: f32, (sin, cos): (f32, f32)) -> Self {
+        let nx = cos * n.0 - sin * n.1;
+        let ny = sin * n.0 + cos * n.1;
+        HalfPlane {
+            nx,
+            ny,
+            off: t * (n.0.abs() + n.1.abs()),
+            inv_nx: if nx != 0.0 { 1.0 / nx } else { 0.0 },
+        }
+    }
+
+    /// Narrow the row interval `[lo, hi]` of `dx` at offset `dy`. Returns
+    /// `false` if the row misses the half-plane altogether.
+    #[inline(always)]
+    fn cut(&self, dy: f32, lo: &mut f32, hi: &mut f32) -> bool {
+        // nx·dx >= rhs
+        let rhs = -(self.ny * dy + self.off);
+        if self.nx > 0.0 {
+            *lo = fmax(*lo, rhs * self.inv_nx);
+        } else if self.nx < 0.0 {
+            *hi = fmin(*hi, rhs * self.inv_nx);
+        } else if rhs > 0.0 {
+            return false;
+        }
+        true
+    }
 }
 
-impl Fan {
-    fn new(shape: &FanShape, apex: (f32, f32), (sin, cos): (f32, f32), radius: f32) -> Self {
-        let mut pts = [apex; MAX_ARC + 1];
-        for (p, d) in pts
-            .iter_mut()
-            .skip(1)
-            .zip(shape.dirs.iter().take(shape.len))
-        {
-            *p = (
-                apex.0 + radius * (cos * d.0 - sin * d.1),
-                apex.1 + radius * (sin * d.0 + cos * d.1),
-            );
-        }
-        let len = shape.len + 1;
-        let mut fan = Fan {
-            edges: [Edge::default(); MAX_ARC + 1],
-            len,
-            y_lo: f32::INFINITY,
-            y_hi: f32::NEG_INFINITY,
-        };
-        let pts = pts.get(..len).unwrap_or(&[]);
-        let mut prev = pts.last().copied().unwrap_or_default();
-        for (edge, &a) in fan.edges.iter_mut().zip(pts) {
-            let (lo, hi) = if a.1 <= prev.1 { (a, prev) } else { (prev, a) };
-            let dy = hi.1 - lo.1;
-            *edge = Edge {
-                y0: lo.1,
-                y1: hi.1,
-                x0: lo.0,
-                slope: if dy > 0.0 { (hi.0 - lo.0) / dy } else { 0.0 },
-            };
-            fan.y_lo = fmin(fan.y_lo, a.1);
-            fan.y_hi = fmax(fan.y_hi, a.1);
-            prev = a;
-        }
-        fan
+/// The y-extent `(min, max)` of offsets of the sector of radius `radius`,
+/// half-angle with `(sin, cos) = half`, about heading `(sin, cos) = axis`:
+/// the apex, the two arc ends, and the arc's top or bottom if it passes
+/// through straight up or down.
+fn sector_y_extent(radius: f32, axis: (f32, f32), half: (f32, f32)) -> (f32, f32) {
+    // Edge directions at heading ∓ half.
+    let s0 = axis.0 * half.1 - axis.1 * half.0; // sin(θ − h)
+    let s1 = axis.0 * half.1 + axis.1 * half.0; // sin(θ + h)
+    let c0 = axis.1 * half.1 + axis.0 * half.0; // cos(θ − h)
+    let c1 = axis.1 * half.1 - axis.0 * half.0; // cos(θ + h)
+    let mut lo = fmin(0.0, radius * fmin(s0, s1));
+    let mut hi = fmax(0.0, radius * fmax(s0, s1));
+    // The arc sweeps counter-clockwise from edge 0 to edge 1 by at most π:
+    // it passes (0, 1) if (0, 1) is left of edge 0 and right of edge 1.
+    if c0 >= 0.0 && c1 <= 0.0 {
+        hi = radius;
     }
-
-    /// The x-extent of the polygon within the strip `y_lo <= y <= y_hi`:
-    /// each edge's part inside the strip, evaluated at its two ends.
-    #[inline]
-    fn strip_extent(&self, y_lo: f32, y_hi: f32) -> Option<(f32, f32)> {
-        let mut lo = f32::INFINITY;
-        let mut hi = f32::NEG_INFINITY;
-        for e in self.edges.iter().take(self.len) {
-            if e.y1 < y_lo || e.y0 > y_hi {
-                continue;
-            }
-            let xa = e.x0 + (fmax(y_lo, e.y0) - e.y0) * e.slope;
-            let xb = e.x0 + (fmin(y_hi, e.y1) - e.y0) * e.slope;
-            lo = fmin(lo, fmin(xa, xb));
-            hi = fmax(hi, fmax(xa, xb));
-        }
-        (lo <= hi).then_some((lo, hi))
+    if c0 <= 0.0 && c1 >= 0.0 {
+        lo = -radius;
     }
+    (lo, hi)
 }
 
 /// Check a single-sensor update: finite pose on the map, matching cell size,
@@ -254,6 +209,145 @@ fn ceil_index(f: f32, lo: i64, hi: i64) -> i64 {
     -floor_index(-f, -hi, -lo)
 }
 
+/// One reading placed on one grid: everything the scan needs, computed once
+/// per reading.
+struct Scan<'p> {
+    table: Table<'p>,
+    bands: FixedBands,
+    cs: f32,
+    origin: (f32, f32),
+    sensor: (f32, f32),
+    rot: (f32, f32),
+    radius2: f32,
+    planes: [HalfPlane; 3],
+    slack: i64,
+    /// Column of the cell under the sensor, where each row's fixed-point
+    /// coordinates are anchored, and the fixed-point step per column.
+    ix_ref: i64,
+    step: (i32, i32),
+}
+
+impl<'p> Scan<'p> {
+    fn new(
+        pattern: &PatternRef<'p>,
+        layout: &Layout,
+        sensor: &Pose,
+        bands: &Bands,
+    ) -> (Self, i64, i64) {
+        let meta = pattern.meta;
+        let cs = meta.cell_size;
+        let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
+        let (sin, cos) = libm::sincosf(sensor.theta);
+        // The region to visit (module docs): the cone dilated by the
+        // sensor-aligned square of half-side t, within `radius` of the
+        // sensor.
+        let t = 0.5 * (cs + meta.spacing);
+        let support = meta.fov.max_range() + t * core::f32::consts::SQRT_2;
+        let radius = fmin(support, bands.reach());
+        let (hs, hc) = meta.half_angle;
+        let planes = [
+            // Left of the right edge, right of the left edge, ahead of the back.
+            HalfPlane::new((hs, hc), t, (sin, cos)),
+            HalfPlane::new((hs, -hc), t, (sin, cos)),
+            HalfPlane::new((1.0, 0.0), t, (sin, cos)),
+        ];
+        // Rows: a visited centre is p = s + e with s in the cone, e in the
+        // square (|e| <= t·√2) and |p| <= radius, so s lies in the sector of
+        // radius min(r, radius + t·√2); widen its y-extent by the square's
+        // world bounding box.
+        let margin = t * (cos.abs() + sin.abs());
+        let (ey_lo, ey_hi) = sector_y_extent(
+            fmin(meta.fov.max_range(), radius + t * core::f32::consts::SQRT_2),
+            (sin, cos),
+            (hs, hc),
+        );
+        // Rows and columns beyond this many cells from the map are never
+        // visited, which bounds the work for a sensor mounted far off a robot
+        // at the edge.
+        let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i64;
+        let height = layout.height as i64;
+        let width = layout.width as i64;
+        let iy_lo = ceil_index(
+            (sensor.y + ey_lo - margin - y0) / cs - 0.5,
+            -slack,
+            height + slack,
+        );
+        let iy_hi = floor_index(
+            (sensor.y + ey_hi + margin - y0) / cs - 0.5,
+            -slack - 1,
+            height + slack,
+        );
+        let table = pattern.table();
+        let step = (table.to_fixed(cs * cos), table.to_fixed(-cs * sin));
+        let scan = Scan {
+            table,
+            bands: bands.fixed(table.scale),
+            cs,
+            origin: (x0, y0),
+            sensor: (sensor.x, sensor.y),
+            rot: (sin, cos),
+            radius2: radius * radius,
+            planes,
+            slack,
+            ix_ref: floor_index((sensor.x - x0) / cs, -slack - width, width + slack),
+            step,
+        };
+        (scan, iy_lo, iy_hi)
+    }
+
+    /// The columns `[ix_lo, ix_hi]` to visit in row `iy` (`None` if none),
+    /// clamped to `slack` cells around a map of `width`.
+    #[inline]
+    fn columns(&self, iy: i64, width: i64) -> Option<(i64, i64)> {
+        let dy = self.origin.1 + (iy as f32 + 0.5) * self.cs - self.sensor.1;
+        let chord2 = self.radius2 - dy * dy;
+        if chord2 <= 0.0 {
+            return None;
+        }
+        let chord = libm::sqrtf(chord2);
+        let (mut lo, mut hi) = (-chord, chord);
+        if !self.planes.iter().all(|p| p.cut(dy, &mut lo, &mut hi)) || lo > hi {
+            return None;
+        }
+        let to_col = |dx: f32| (self.sensor.0 + dx - self.origin.0) / self.cs - 0.5;
+        let ix_lo = ceil_index(to_col(lo), -self.slack, width + self.slack);
+        let ix_hi = floor_index(to_col(hi), -self.slack - 1, width + self.slack);
+        (ix_lo <= ix_hi).then_some((ix_lo, ix_hi))
+    }
+
+    /// Fixed-point sensor-frame coordinates of the centre of cell
+    /// `(ix_ref, iy)`: each row is anchored at the sensor's column, so a
+    /// cell's coordinates do not depend on where a scan of its row starts,
+    /// and the step's rounding (under 2^-frac·h per column) stays below a
+    /// thousandth of a lattice step across the cone.
+    #[inline]
+    fn row_anchor(&self, iy: i64) -> (i32, i32) {
+        let (sin, cos) = self.rot;
+        let dx = self.origin.0 + (self.ix_ref as f32 + 0.5) * self.cs - self.sensor.0;
+        let dy = self.origin.1 + (iy as f32 + 0.5) * self.cs - self.sensor.1;
+        (
+            self.table.to_fixed(dx * cos + dy * sin),
+            self.table.to_fixed(-dx * sin + dy * cos),
+        )
+    }
+
+    /// Coordinates of cell `ix` of the row anchored at `anchor`.
+    #[inline(always)]
+    fn at(&self, anchor: (i32, i32), ix: i64) -> (i32, i32) {
+        let k = ix.wrapping_sub(self.ix_ref) as i32;
+        (
+            anchor.0.wrapping_add(k.wrapping_mul(self.step.0)),
+            anchor.1.wrapping_add(k.wrapping_mul(self.step.1)),
+        )
+    }
+
+    /// Eq. 2 and 3 in log-odds for the cell at `(u, v)`.
+    #[inline(always)]
+    fn value(&self, (u, v): (i32, i32)) -> f32 {
+        self.bands.log_odds(u, v, &self.table)
+    }
+}
+
 /// Apply a validated reading. Infallible; visits only cells near the cone.
 pub(crate) fn apply(
     pattern: &PatternRef<'_>,
@@ -270,80 +364,29 @@ pub(crate) fn apply(
         outcome,
         ..Update::default()
     };
-    let meta = pattern.meta;
-    let cs = meta.cell_size;
-    let Some(bands) = Bands::new(reading, cs) else {
+    let Some(bands) = Bands::new(reading, pattern.meta.cell_size) else {
         return update;
     };
     let layout = *grid.layout();
     let (width, height) = (layout.width as i64, layout.height as i64);
-    let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
     let clamp = layout.clamp;
-    let (sin, cos) = libm::sincosf(sensor.theta);
-
-    // A lattice entry is non-zero only if its Cs-cell meets the cone, and a
-    // global centre takes the entry within h/2 of it (per sensor axis): the
-    // centres to visit lie within the cone dilated by the sensor-aligned
-    // square of half-side t = (Cs + h)/2, whose world bounding box has
-    // half-side `margin`. Radially, nothing beyond `radius` can change.
-    let t = 0.5 * (cs + meta.spacing);
-    let margin = t * (cos.abs() + sin.abs());
-    let support = meta.fov.max_range() + t * core::f32::consts::SQRT_2;
-    let radius = support.min(bands.reach());
-    let radius2 = radius * radius;
-    let fan = Fan::new(
-        &meta.fan,
-        (sensor.x, sensor.y),
-        (sin, cos),
-        meta.fov.max_range(),
-    );
-    let (fy_lo, fy_hi) = (fan.y_lo, fan.y_hi);
-    // Rows and columns beyond this many cells from the map are never visited,
-    // which bounds the work for a sensor mounted far off a robot at the edge.
-    let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i64;
-    let iy_lo = ceil_index((fy_lo - margin - y0) / cs - 0.5, -slack, height + slack);
-    let iy_hi = floor_index((fy_hi + margin - y0) / cs - 0.5, -slack - 1, height + slack);
-
-    let (du, dv) = (cs * cos, -cs * sin);
-    let dx0 = x0 + 0.5 * cs - sensor.x;
-    let table = pattern.table();
+    let (scan, iy_lo, iy_hi) = Scan::new(pattern, &layout, sensor, &bands);
+    let (dui, dvi) = scan.step;
     let cells = grid.cells_mut();
 
     for iy in iy_lo..=iy_hi {
-        let yc = y0 + (iy as f32 + 0.5) * cs;
-        let dy = yc - sensor.y;
-        let chord2 = radius2 - dy * dy;
-        if chord2 <= 0.0 {
-            continue;
-        }
-        let Some((xa, xb)) = fan.strip_extent(yc - margin, yc + margin) else {
+        let Some((ix_lo, ix_hi)) = scan.columns(iy, width) else {
             continue;
         };
-        let chord = libm::sqrtf(chord2);
-        let xa = fmax(xa - margin, sensor.x - chord);
-        let xb = fmin(xb + margin, sensor.x + chord);
-        let ix_lo = ceil_index((xa - x0) / cs - 0.5, -slack, width + slack);
-        let ix_hi = floor_index((xb - x0) / cs - 0.5, -slack - 1, width + slack);
-        if ix_lo > ix_hi {
-            continue;
-        }
-        // Sensor-frame coordinates of the centre of cell ix of this row are
-        // (u0 + ix·du, v0 + ix·dv): exact products, no accumulated drift.
-        let u0 = dx0 * cos + dy * sin;
-        let v0 = -dx0 * sin + dy * cos;
-        let cell_value = |fx: f32| {
-            let (u, v) = (u0 + fx * du, v0 + fx * dv);
-            bands.log_odds(u * u + v * v, table.lookup(u, v))
-        };
-        let row_on_map = iy >= 0 && iy < height;
-        let (a, b) = if row_on_map {
+        let anchor = scan.row_anchor(iy);
+        let (a, b) = if iy >= 0 && iy < height {
             (ix_lo.max(0), ix_hi.min(width - 1))
         } else {
             (ix_hi + 1, ix_hi)
         };
         // Off-map parts of the row: count only.
         for ix in (ix_lo..a.min(ix_hi + 1)).chain((b + 1).max(ix_lo)..=ix_hi) {
-            update.off_map += usize::from(cell_value(ix as f32) != 0.0);
+            update.off_map += usize::from(scan.value(scan.at(anchor, ix)) != 0.0);
         }
         if a > b {
             continue;
@@ -353,12 +396,13 @@ pub(crate) fn apply(
         let Some(row) = cells.get_mut(start..=end) else {
             continue;
         };
-        let mut fx = a as f32;
+        let (mut u, mut v) = scan.at(anchor, a);
         for cell in row {
-            let l = cell_value(fx);
+            let l = scan.value((u, v));
             *cell = clamp.fuse(*cell, l);
             update.updated += usize::from(l != 0.0);
-            fx += 1.0;
+            u = u.wrapping_add(dui);
+            v = v.wrapping_add(dvi);
         }
     }
     update
@@ -384,24 +428,106 @@ mod tests {
         }
     }
 
+    /// Every point of the dilated cone lies inside the scanned row interval
+    /// and row range.
     #[test]
-    fn fan_contains_the_sector() {
-        for (theta, half) in [
-            (0.0f32, 0.1745f32),
-            (1.0, 0.01),
-            (2.5, core::f32::consts::FRAC_PI_2),
-            (-2.0, 0.7),
+    fn scan_region_contains_the_dilated_cone() {
+        for (theta, half_deg) in [
+            (0.0f32, 10.0f32),
+            (1.0, 0.5),
+            (2.5, 90.0),
+            (-2.0, 40.0),
+            (3.1, 10.0),
         ] {
-            let fan = Fan::new(&FanShape::new(half), (1.0, 2.0), libm::sincosf(theta), 2.0);
-            for k in 0..=20 {
-                let a = theta - half + 2.0 * half * k as f32 / 20.0;
+            let half = half_deg.to_radians();
+            let (hs, hc) = libm::sincosf(half);
+            let rot = libm::sincosf(theta);
+            let t = 0.07;
+            let planes = [
+                HalfPlane::new((hs, hc), t, rot),
+                HalfPlane::new((hs, -hc), t, rot),
+                HalfPlane::new((1.0, 0.0), t, rot),
+            ];
+            let (y_lo, y_hi) = sector_y_extent(2.0, rot, (hs, hc));
+            let margin = t * (rot.0.abs() + rot.1.abs());
+            for k in 0..=40 {
+                let a = -half + 2.0 * half * k as f32 / 40.0;
                 for rr in [0.0f32, 0.5, 1.0, 1.999] {
-                    let p = (1.0 + rr * libm::cosf(a), 2.0 + rr * libm::sinf(a));
-                    let (lo, hi) = fan.strip_extent(p.1 - 1e-4, p.1 + 1e-4).unwrap();
-                    assert!(
-                        p.0 >= lo - 1e-4 && p.0 <= hi + 1e-4,
-                        "{theta} {half} {p:?} {lo} {hi}"
+                    for (du, dv) in [(0.0, 0.0), (t, t), (-t, t), (t, -t), (-t, -t)] {
+                        // Sensor frame point of the dilated cone, to world.
+                        let (u, v) = (rr * libm::cosf(a) + du, rr * libm::sinf(a) + dv);
+                        let (x, y) = (rot.1 * u - rot.0 * v, rot.0 * u + rot.1 * v);
+                        assert!(
+                            y >= y_lo - margin - 1e-5 && y <= y_hi + margin + 1e-5,
+                            "row {theta} {half_deg} ({u}, {v})"
+                        );
+                        let (mut lo, mut hi) = (-10.0f32, 10.0f32);
+                        assert!(
+                            planes.iter().all(|p| p.cut(y, &mut lo, &mut hi)),
+                            "plane {theta} {half_deg} ({u}, {v})"
+                        );
+                        assert!(
+                            x >= lo - 1e-5 && x <= hi + 1e-5,
+                            "col {theta} {half_deg} ({u}, {v}): {x} not in [{lo}, {hi}]"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// Brute force: every cell of the map whose centre gets a non-zero value
+    /// (computed directly at that centre) is changed by the scan, and no
+    /// other cell is; `updated` and `off_map` count them.
+    #[test]
+    fn scan_misses_no_cell() {
+        use crate::{Clamp, FieldOfView, Geometry, Pattern};
+        let fovs = [
+            FieldOfView::POLAROID_6500,
+            FieldOfView::new(3.0, 1.0f32.to_radians(), 0.0).unwrap(),
+            FieldOfView::new(1.0, core::f32::consts::PI, 0.0).unwrap(),
+        ];
+        for fov in fovs {
+            for (cs, k) in [(0.1f32, 1u32), (0.05, 2), (0.07, 3)] {
+                let p: Pattern<8000> = Pattern::new(&fov, cs, k).unwrap();
+                let pr = p.as_ref();
+                let geo = Geometry::new(cs, -0.3, 0.2).unwrap();
+                for n in 0..24 {
+                    let f = n as f32;
+                    // Some sensors near the map's edges, some headings exact.
+                    let sensor = Pose::new(
+                        -0.3 + cs * (3.0 + 37.0 * libm::fabsf(libm::sinf(1.7 * f))),
+                        0.2 + cs * (2.0 + 30.0 * libm::fabsf(libm::cosf(2.3 * f))),
+                        if n % 4 == 0 {
+                            f * core::f32::consts::FRAC_PI_2
+                        } else {
+                            f * 0.77
+                        },
                     );
+                    for reading in [Reading::NoEcho, Reading::Echo(0.6 * fov.max_range())] {
+                        let mut cells = [0.0f32; 48 * 40];
+                        let mut grid =
+                            GridViewMut::from_slice(&mut cells, 48, 40, geo, Clamp::PAPER).unwrap();
+                        let up = apply(&pr, &mut grid, &sensor, reading);
+                        let bands = Bands::new(reading, cs).unwrap();
+                        let (scan, _, _) = Scan::new(&pr, grid.layout(), &sensor, &bands);
+                        let mut want = 0;
+                        for iy in 0..40 {
+                            let anchor = scan.row_anchor(iy);
+                            for ix in 0..48 {
+                                let l = scan.value(scan.at(anchor, ix));
+                                let changed =
+                                    grid.view().cells()[iy as usize * 48 + ix as usize] != 0.0;
+                                assert_eq!(
+                                    l != 0.0,
+                                    changed,
+                                    "{fov:?} cs={cs} K={k} {sensor:?} {reading:?} cell ({ix}, {iy})"
+                                );
+                                want += usize::from(l != 0.0);
+                            }
+                        }
+                        assert_eq!(up.updated, want);
+                    }
                 }
             }
         }
