@@ -332,7 +332,7 @@ mod tests {
                 if near_edge(b.free) || near_edge(b.occupied) {
                     continue;
                 }
-                let (ui, vi) = (t.to_fixed(u), t.to_fixed(v));
+                let (ui, vi) = (t.fixed_point(u), t.fixed_point(v));
                 let want = b.log_odds(u * u + v * v, t.lookup(ui, vi));
                 assert_eq!(f.log_odds(ui, vi, &t), want, "{reading:?} ({u}, {v})");
             }

@@ -200,7 +200,7 @@ impl Table<'_> {
     /// Metres to fixed-point units, rounded and saturated at
     /// `±FIXED_LIMIT` (NaN becomes 0; callers pass finite values).
     #[inline]
-    pub(crate) fn to_fixed(&self, x: f32) -> i32 {
+    pub(crate) fn fixed_point(&self, x: f32) -> i32 {
         let y = x * self.scale;
         let y = if y > -FIXED_LIMIT { y } else { -FIXED_LIMIT };
         let y = if y < FIXED_LIMIT { y } else { FIXED_LIMIT };
@@ -403,7 +403,7 @@ impl<const N: usize> Pattern<N> {
     pub fn occup0(&self, u: f32, v: f32) -> f32 {
         {
             let t = self.as_ref().table();
-            crate::bayes::probability(t.lookup(t.to_fixed(u), t.to_fixed(v)))
+            crate::bayes::probability(t.lookup(t.fixed_point(u), t.fixed_point(v)))
         }
     }
 
@@ -599,13 +599,13 @@ mod tests {
             ((f32::NAN, 0.0), None),
         ];
         for ((u, v), want) in table {
-            let got = t.index(t.to_fixed(u), t.to_fixed(v));
+            let got = t.index(t.fixed_point(u), t.fixed_point(v));
             assert_eq!(got, want.map(|(i, j)| j * cols + i), "({u}, {v})");
         }
         // Half-way centres step through the rows one by one.
         let rows: heapless::Vec<usize, 8> = (-3..3)
             .map(|k| {
-                t.index(t.to_fixed(1.0), t.to_fixed((k as f32 + 0.5) * 0.1))
+                t.index(t.fixed_point(1.0), t.fixed_point((k as f32 + 0.5) * 0.1))
                     .unwrap()
                     / cols
             })

@@ -278,7 +278,7 @@ impl<'p> Scan<'p> {
             height + slack,
         );
         let table = pattern.table();
-        let step = (table.to_fixed(cs * cos), table.to_fixed(-cs * sin));
+        let step = (table.fixed_point(cs * cos), table.fixed_point(-cs * sin));
         let scan = Scan {
             table,
             bands: bands.fixed(table.scale),
@@ -326,8 +326,8 @@ impl<'p> Scan<'p> {
         let dx = self.origin.0 + (self.ix_ref as f32 + 0.5) * self.cs - self.sensor.0;
         let dy = self.origin.1 + (iy as f32 + 0.5) * self.cs - self.sensor.1;
         (
-            self.table.to_fixed(dx * cos + dy * sin),
-            self.table.to_fixed(-dx * sin + dy * cos),
+            self.table.fixed_point(dx * cos + dy * sin),
+            self.table.fixed_point(-dx * sin + dy * cos),
         )
     }
 
