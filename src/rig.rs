@@ -220,6 +220,28 @@ mod tests {
     }
 
     #[test]
+    fn sensor_mounted_far_off_the_map_is_harmless() {
+        let p: Pattern<512> = Pattern::new(&FieldOfView::POLAROID_6500, 0.1, 1).unwrap();
+        let mut rig: Rig<'_, 3> = Rig::new();
+        rig.add(Pose::new(0.25, 0.0, 0.0), &p).unwrap();
+        rig.add(Pose::new(1.0e6, -3.0e5, 0.3), &p).unwrap();
+        rig.add(Pose::new(-7.0, 0.0, 3.0), &p).unwrap();
+        let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+        let mut map: Grid<64, 64> = Grid::new(g);
+        let r = rig
+            .update(&mut map, Pose::new(0.5, 3.2, 0.0), &[2.0, 2.0, 2.0])
+            .unwrap();
+        let mut alone: Grid<64, 64> = Grid::new(g);
+        let u = alone.update(&p, Pose::new(0.75, 3.2, 0.0), 2.0).unwrap();
+        // Only the first sensor reaches the map; the far ones change nothing.
+        assert_eq!(map.cells(), alone.cells());
+        assert_eq!(r.updated, u.updated);
+        // The sensor 6.5 m off the left edge is out of reach too: its cells
+        // are beyond the counting band.
+        assert_eq!(r.off_map, u.off_map);
+    }
+
+    #[test]
     fn rig_equals_its_sensors_one_by_one() {
         let p: Pattern<512> = Pattern::new(&FieldOfView::POLAROID_6500, 0.1, 1).unwrap();
         let rig = Rig::rc_tank(&p);

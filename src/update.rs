@@ -42,7 +42,10 @@ pub struct Update {
     /// Cells of the map that the reading changed the evidence of (free or
     /// occupied, inside the cone).
     pub updated: usize,
-    /// Cells the reading would have changed but that lie off the map.
+    /// Cells the reading would have changed but that lie off the map. Counted
+    /// within about one sensor range of the map's edges: a sensor mounted
+    /// farther than that from the map cannot reach it, and its cells are
+    /// neither visited nor counted.
     pub off_map: usize,
     /// How the reading was read.
     pub outcome: Outcome,
@@ -217,14 +220,18 @@ struct Scan<'p> {
     cs: f32,
     origin: (f32, f32),
     sensor: (f32, f32),
-    rot: (f32, f32),
     radius2: f32,
     planes: [HalfPlane; 3],
     slack: i64,
-    /// Column of the cell under the sensor, where each row's fixed-point
-    /// coordinates are anchored, and the fixed-point step per column.
+    inv_cs: f32,
+    /// The cell under the sensor, `(ix_ref, iy_ref)`, where the fixed-point
+    /// coordinates are anchored: `anchor` is its centre's `(u, v)`; a step of
+    /// one column adds `step`, one row adds `row_step`.
     ix_ref: i64,
+    iy_ref: i64,
+    anchor: (i32, i32),
     step: (i32, i32),
+    row_step: (i32, i32),
 }
 
 impl<'p> Scan<'p> {
@@ -263,14 +270,14 @@ impl<'p> Scan<'p> {
         );
         // Rows and columns beyond this many cells from the map are never
         // visited, which bounds the work for a sensor mounted far off a robot
-        // at the edge.
+        // at the edge (ranges beyond them come out empty).
         let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i64;
         let height = layout.height as i64;
         let width = layout.width as i64;
         let iy_lo = ceil_index(
             (sensor.y + ey_lo - margin - y0) / cs - 0.5,
             -slack,
-            height + slack,
+            height + slack + 1,
         );
         let iy_hi = floor_index(
             (sensor.y + ey_hi + margin - y0) / cs - 0.5,
@@ -278,19 +285,28 @@ impl<'p> Scan<'p> {
             height + slack,
         );
         let table = pattern.table();
-        let step = (table.fixed_point(cs * cos), table.fixed_point(-cs * sin));
+        let ix_ref = floor_index((sensor.x - x0) / cs, -slack - width, width + slack);
+        let iy_ref = floor_index((sensor.y - y0) / cs, -slack - height, height + slack);
+        let dx = x0 + (ix_ref as f32 + 0.5) * cs - sensor.x;
+        let dy = y0 + (iy_ref as f32 + 0.5) * cs - sensor.y;
         let scan = Scan {
             table,
             bands: bands.fixed(table.scale),
             cs,
+            inv_cs: 1.0 / cs,
             origin: (x0, y0),
             sensor: (sensor.x, sensor.y),
-            rot: (sin, cos),
             radius2: radius * radius,
             planes,
             slack,
-            ix_ref: floor_index((sensor.x - x0) / cs, -slack - width, width + slack),
-            step,
+            ix_ref,
+            iy_ref,
+            anchor: (
+                table.fixed_point(dx * cos + dy * sin),
+                table.fixed_point(-dx * sin + dy * cos),
+            ),
+            step: (table.fixed_point(cs * cos), table.fixed_point(-cs * sin)),
+            row_step: (table.fixed_point(cs * sin), table.fixed_point(cs * cos)),
         };
         (scan, iy_lo, iy_hi)
     }
@@ -309,25 +325,24 @@ impl<'p> Scan<'p> {
         if !self.planes.iter().all(|p| p.cut(dy, &mut lo, &mut hi)) || lo > hi {
             return None;
         }
-        let to_col = |dx: f32| (self.sensor.0 + dx - self.origin.0) / self.cs - 0.5;
-        let ix_lo = ceil_index(to_col(lo), -self.slack, width + self.slack);
+        let to_col = |dx: f32| (self.sensor.0 + dx - self.origin.0) * self.inv_cs - 0.5;
+        let ix_lo = ceil_index(to_col(lo), -self.slack, width + self.slack + 1);
         let ix_hi = floor_index(to_col(hi), -self.slack - 1, width + self.slack);
         (ix_lo <= ix_hi).then_some((ix_lo, ix_hi))
     }
 
     /// Fixed-point sensor-frame coordinates of the centre of cell
-    /// `(ix_ref, iy)`: each row is anchored at the sensor's column, so a
-    /// cell's coordinates do not depend on where a scan of its row starts,
-    /// and the step's rounding (under 2^-frac·h per column) stays below a
-    /// thousandth of a lattice step across the cone.
+    /// `(ix_ref, iy)`. Every cell's coordinates are the anchor cell's plus
+    /// integer multiples of the column and row steps, so they do not depend
+    /// on where a scan of a row starts; the steps' rounding (under
+    /// 2^-frac·h each) adds up to less than a thousandth of a lattice step
+    /// across the cone.
     #[inline]
     fn row_anchor(&self, iy: i64) -> (i32, i32) {
-        let (sin, cos) = self.rot;
-        let dx = self.origin.0 + (self.ix_ref as f32 + 0.5) * self.cs - self.sensor.0;
-        let dy = self.origin.1 + (iy as f32 + 0.5) * self.cs - self.sensor.1;
+        let k = iy.wrapping_sub(self.iy_ref) as i32;
         (
-            self.table.fixed_point(dx * cos + dy * sin),
-            self.table.fixed_point(-dx * sin + dy * cos),
+            self.anchor.0.wrapping_add(k.wrapping_mul(self.row_step.0)),
+            self.anchor.1.wrapping_add(k.wrapping_mul(self.row_step.1)),
         )
     }
 
@@ -384,9 +399,11 @@ pub(crate) fn apply(
         } else {
             (ix_hi + 1, ix_hi)
         };
-        // Off-map parts of the row: count only.
-        for ix in (ix_lo..a.min(ix_hi + 1)).chain((b + 1).max(ix_lo)..=ix_hi) {
-            update.off_map += usize::from(scan.value(scan.at(anchor, ix)) != 0.0);
+        // Off-map parts of the row (rare): count only.
+        if ix_lo < a || ix_hi > b {
+            for ix in (ix_lo..a.min(ix_hi + 1)).chain((b + 1).max(ix_lo)..=ix_hi) {
+                update.off_map += usize::from(scan.value(scan.at(anchor, ix)) != 0.0);
+            }
         }
         if a > b {
             continue;
