@@ -45,14 +45,18 @@ fn reading(c: &mut Criterion) {
     for (name, fov, s) in [("sonar", SONAR, 1.5f32), ("laser", LASER, 7.5)] {
         for cs in [0.1f32, 0.05, 0.02] {
             let p = pattern(&fov, cs);
-            // A 512 × 512 map: 51 m at 10 cm, 10 m at 2 cm; the sensor in the middle.
+            // A 512 × 512 map: 51 m at 10 cm, 10 m at 2 cm. The sonar sits in
+            // the middle; the laser near a corner, so that its 10 m beam stays
+            // on the map at every heading and cell size.
             let mut map: Box<Grid<512, 512>> =
                 Box::new(Grid::new(Geometry::new(cs, 0.0, 0.0).unwrap()));
-            let mid = 256.0 * cs;
+            let at = if name == "sonar" { 256.0 * cs } else { 0.12 };
             for deg in [0.0f32, 30.0, 45.0] {
-                let pose = Pose::new(mid + 0.013, mid + 0.007, deg.to_radians());
+                let pose = Pose::new(at + 0.013, at + 0.007, deg.to_radians());
                 for (kind, r) in [("echo", s), ("no_echo", fov.max_range())] {
-                    let touched = map.update(&p, pose, r).unwrap().updated;
+                    let u = map.update(&p, pose, r).unwrap();
+                    assert_eq!(u.off_map, 0, "{name} {cs} {deg}: the cone leaves the map");
+                    let touched = u.updated;
                     g.throughput(Throughput::Elements(touched as u64));
                     let id = BenchmarkId::new(
                         format!("{name}_{kind}"),
