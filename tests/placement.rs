@@ -13,6 +13,8 @@
 //! Run `cargo test --test placement -- --ignored --nocapture` for the table
 //! of measured errors.
 
+mod common;
+use common::Rng;
 use std::sync::OnceLock;
 
 use core::f32::consts::PI;
@@ -57,24 +59,6 @@ fn pattern(cs: f32, k: u32) -> &'static Pattern<N> {
         .find(|(c, kk, _)| *c == cs && *kk == k)
         .map(|(_, _, p)| &**p)
         .expect("pattern configured")
-}
-
-/// Deterministic pseudo-random numbers (SplitMix64).
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    fn unit(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-    }
 }
 
 /// Cells per side of a square map that holds the whole cone of a sensor
@@ -251,8 +235,8 @@ fn random_poses(cs: f32, count: usize, seed: u64) -> Vec<Pose> {
     let mut rng = Rng(seed);
     (0..count)
         .map(|_| {
-            let (fx, fy) = (rng.unit(), rng.unit());
-            let theta = (2.0 * rng.unit() - 1.0) * PI;
+            let (fx, fy) = (rng.unit_f32(), rng.unit_f32());
+            let theta = (2.0 * rng.unit_f32() - 1.0) * PI;
             central_pose(cs, fx, fy, theta)
         })
         .collect()

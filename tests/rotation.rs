@@ -12,6 +12,8 @@
 //! Run `cargo test --test rotation -- --ignored --nocapture` for the
 //! measured agreement.
 
+mod common;
+use common::Rng;
 use core::f64::consts::PI;
 
 use cpm::{FieldOfView, Geometry, Grid, Pattern, Pose, RC_TANK_MOUNTS, Rig, pattern_capacity};
@@ -105,24 +107,6 @@ fn range(walls: &[Segment], sensor: Pose) -> f32 {
         }
     }
     best as f32
-}
-
-/// Deterministic pseudo-random numbers (SplitMix64) for the report.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 fn pattern() -> Box<Pattern<N>> {
@@ -482,20 +466,20 @@ fn report_rotation_agreement() {
         let robots: Vec<Pose> = (0..poses)
             .map(|_| {
                 Pose::new(
-                    (CENTRE.0 + 2.0 * rng.unit() - 1.0) as f32,
-                    (CENTRE.1 + 2.0 * rng.unit() - 1.0) as f32,
-                    ((2.0 * rng.unit() - 1.0) * PI) as f32,
+                    (CENTRE.0 + 2.0 * rng.unit_f64() - 1.0) as f32,
+                    (CENTRE.1 + 2.0 * rng.unit_f64() - 1.0) as f32,
+                    ((2.0 * rng.unit_f64() - 1.0) * PI) as f32,
                 )
             })
             .collect();
         let quarter = f64::from(1 + (rng.next_u64() % 3) as u32) * 0.5 * PI;
-        let pivot = if rng.unit() < 0.5 {
+        let pivot = if rng.unit_f64() < 0.5 {
             CENTRE
         } else {
             (4.05, 4.05)
         };
         q_differ = q_differ.max(scenario(&p, &robots, quarter, pivot, quarter).differ_fraction());
-        let phi = rng.unit() * 2.0 * PI;
+        let phi = rng.unit_f64() * 2.0 * PI;
         let c = scenario(&p, &robots, phi, CENTRE, phi);
         a_min = a_min.min(c.agreement());
         dp_max = dp_max.max(c.mean_dp());
