@@ -51,7 +51,7 @@ fn reading(c: &mut Criterion) {
             let mut map: Box<Grid<512, 512>> =
                 Box::new(Grid::new(Geometry::new(cs, 0.0, 0.0).unwrap()));
             let at = if name == "sonar" { 256.0 * cs } else { 0.12 };
-            for deg in [0.0f32, 30.0, 45.0] {
+            for deg in [0.0f32, 30.0, 45.0, 90.0] {
                 let pose = Pose::new(at + 0.013, at + 0.007, deg.to_radians());
                 for (kind, r) in [("echo", s), ("no_echo", fov.max_range())] {
                     let u = map.update(&p, pose, r).unwrap();

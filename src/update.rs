@@ -34,7 +34,7 @@ use crate::grid::GridViewMut;
 use crate::grid::Layout;
 use crate::pattern::PatternRef;
 use crate::pattern::Table;
-use crate::{Error, Pattern, Pose};
+use crate::{Clamp, Error, Pattern, Pose};
 
 /// What one reading did to the map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -212,29 +212,49 @@ fn ceil_index(f: f32, lo: i64, hi: i64) -> i64 {
     -floor_index(-f, -hi, -lo)
 }
 
+/// One axis of the scan: the grid's x (columns) or y (rows), as seen by a
+/// scan that walks runs of cells along one axis and lines along the other.
+#[derive(Debug, Clone, Copy)]
+struct Axis {
+    /// World coordinate of the map's edge and of the sensor on this axis.
+    origin: f32,
+    sensor: f32,
+    /// Cells on this axis, and the index step in the cell buffer.
+    len: i64,
+    stride: i64,
+    /// Index of the cell under the sensor, and the fixed-point `(u, v)`
+    /// change from one cell to the next along this axis.
+    at_sensor: i64,
+    step: (i32, i32),
+}
+
 /// One reading placed on one grid: everything the scan needs, computed once
 /// per reading.
+///
+/// The scan walks *lines* of cells across the cone and, in each line, one
+/// *run* of consecutive cells. Runs go along the grid axis closer to the
+/// cone's axis, so that they are as long as the cone: along x (rows of the
+/// buffer, contiguous) for headings within 45° of ±x, along y (columns,
+/// strided) otherwise. A cell's sensor-frame coordinates do not depend on
+/// the orientation: they are the anchor cell's plus integer multiples of the
+/// two axis steps.
 struct Scan<'p> {
     table: Table<'p>,
     bands: FixedBands,
     cs: f32,
-    origin: (f32, f32),
-    sensor: (f32, f32),
+    inv_cs: f32,
     radius2: f32,
+    /// The three half-planes, with their coefficients in (run, line) order.
     planes: [HalfPlane; 3],
     slack: i64,
-    inv_cs: f32,
-    /// The cell under the sensor, `(ix_ref, iy_ref)`, where the fixed-point
-    /// coordinates are anchored: `anchor` is its centre's `(u, v)`; a step of
-    /// one column adds `step`, one row adds `row_step`.
-    ix_ref: i64,
-    iy_ref: i64,
+    run: Axis,
+    line: Axis,
+    /// Fixed-point `(u, v)` of the centre of the cell under the sensor.
     anchor: (i32, i32),
-    step: (i32, i32),
-    row_step: (i32, i32),
 }
 
 impl<'p> Scan<'p> {
+    /// The scan and its range of lines.
     fn new(
         pattern: &PatternRef<'p>,
         layout: &Layout,
@@ -245,6 +265,8 @@ impl<'p> Scan<'p> {
         let cs = meta.cell_size;
         let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
         let (sin, cos) = libm::sincosf(sensor.theta);
+        // Runs along x unless the cone points closer to ±y.
+        let along_x = cos.abs() >= sin.abs();
         // The region to visit (module docs): the cone dilated by the
         // sensor-aligned square of half-side t, within `radius` of the
         // sensor.
@@ -252,107 +274,115 @@ impl<'p> Scan<'p> {
         let support = meta.fov.max_range() + t * core::f32::consts::SQRT_2;
         let radius = fmin(support, bands.reach());
         let (hs, hc) = meta.half_angle;
+        // In (run, line) coordinates the sensor's heading is (sin, cos) or,
+        // with the axes swapped, the mirror image (cos, sin).
+        let rot = if along_x { (sin, cos) } else { (cos, sin) };
+        let mirror = if along_x { 1.0 } else { -1.0 };
         let planes = [
-            // Left of the right edge, right of the left edge, ahead of the back.
-            HalfPlane::new((hs, hc), t, (sin, cos)),
-            HalfPlane::new((hs, -hc), t, (sin, cos)),
-            HalfPlane::new((1.0, 0.0), t, (sin, cos)),
+            // Left of the right edge, right of the left edge, ahead of the
+            // back (mirrored with the axes: left and right swap).
+            HalfPlane::new((hs, mirror * hc), t, rot),
+            HalfPlane::new((hs, -mirror * hc), t, rot),
+            HalfPlane::new((1.0, 0.0), t, rot),
         ];
-        // Rows: a visited centre is p = s + e with s in the cone, e in the
+        // Lines: a visited centre is p = s + e with s in the cone, e in the
         // square (|e| <= t·√2) and |p| <= radius, so s lies in the sector of
-        // radius min(r, radius + t·√2); widen its y-extent by the square's
-        // world bounding box.
+        // radius min(r, radius + t·√2); widen its extent across the runs by
+        // the square's world bounding box.
         let margin = t * (cos.abs() + sin.abs());
-        let (ey_lo, ey_hi) = sector_y_extent(
+        let (e_lo, e_hi) = sector_y_extent(
             fmin(meta.fov.max_range(), radius + t * core::f32::consts::SQRT_2),
-            (sin, cos),
+            rot,
             (hs, hc),
         );
-        // Rows and columns beyond this many cells from the map are never
+        // Lines and cells beyond this many cells from the map are never
         // visited, which bounds the work for a sensor mounted far off a robot
         // at the edge (ranges beyond them come out empty).
         let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i64;
-        let height = layout.height as i64;
-        let width = layout.width as i64;
-        let iy_lo = ceil_index(
-            (sensor.y + ey_lo - margin - y0) / cs - 0.5,
-            -slack,
-            height + slack + 1,
-        );
-        let iy_hi = floor_index(
-            (sensor.y + ey_hi + margin - y0) / cs - 0.5,
-            -slack - 1,
-            height + slack,
-        );
         let table = pattern.table();
-        let ix_ref = floor_index((sensor.x - x0) / cs, -slack - width, width + slack);
-        let iy_ref = floor_index((sensor.y - y0) / cs, -slack - height, height + slack);
-        let dx = x0 + (ix_ref as f32 + 0.5) * cs - sensor.x;
-        let dy = y0 + (iy_ref as f32 + 0.5) * cs - sensor.y;
+        let (w, h) = (layout.width as i64, layout.height as i64);
+        let axis = |origin: f32, at: f32, len: i64, stride: i64, step: (f32, f32)| Axis {
+            origin,
+            sensor: at,
+            len,
+            stride,
+            at_sensor: floor_index((at - origin) / cs, -slack - len, len + slack),
+            step: (table.fixed_point(step.0), table.fixed_point(step.1)),
+        };
+        let x = axis(x0, sensor.x, w, 1, (cs * cos, -cs * sin));
+        let y = axis(y0, sensor.y, h, w, (cs * sin, cs * cos));
+        let (run, line) = if along_x { (x, y) } else { (y, x) };
+        let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
+        let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
+        let to_cell = |c: f32| (c - line.origin) / cs - 0.5;
+        let first = ceil_index(
+            to_cell(line.sensor + e_lo - margin),
+            -slack,
+            line.len + slack + 1,
+        );
+        let last = floor_index(
+            to_cell(line.sensor + e_hi + margin),
+            -slack - 1,
+            line.len + slack,
+        );
         let scan = Scan {
             table,
             bands: bands.fixed(table.scale),
             cs,
             inv_cs: 1.0 / cs,
-            origin: (x0, y0),
-            sensor: (sensor.x, sensor.y),
             radius2: radius * radius,
             planes,
             slack,
-            ix_ref,
-            iy_ref,
+            run,
+            line,
             anchor: (
                 table.fixed_point(dx * cos + dy * sin),
                 table.fixed_point(-dx * sin + dy * cos),
             ),
-            step: (table.fixed_point(cs * cos), table.fixed_point(-cs * sin)),
-            row_step: (table.fixed_point(cs * sin), table.fixed_point(cs * cos)),
         };
-        (scan, iy_lo, iy_hi)
+        (scan, first, last)
     }
 
-    /// The columns `[ix_lo, ix_hi]` to visit in row `iy` (`None` if none),
-    /// clamped to `slack` cells around a map of `width`.
+    /// The cells `[lo, hi]` to visit in line `line` (`None` if none),
+    /// clamped to `slack` cells around the map.
     #[inline]
-    fn columns(&self, iy: i64, width: i64) -> Option<(i64, i64)> {
-        let dy = self.origin.1 + (iy as f32 + 0.5) * self.cs - self.sensor.1;
-        let chord2 = self.radius2 - dy * dy;
+    fn run_range(&self, line: i64) -> Option<(i64, i64)> {
+        let d = self.line.origin + (line as f32 + 0.5) * self.cs - self.line.sensor;
+        let chord2 = self.radius2 - d * d;
         if chord2 <= 0.0 {
             return None;
         }
         let chord = libm::sqrtf(chord2);
         let (mut lo, mut hi) = (-chord, chord);
-        if !self.planes.iter().all(|p| p.cut(dy, &mut lo, &mut hi)) || lo > hi {
+        if !self.planes.iter().all(|p| p.cut(d, &mut lo, &mut hi)) || lo > hi {
             return None;
         }
-        let to_col = |dx: f32| (self.sensor.0 + dx - self.origin.0) * self.inv_cs - 0.5;
-        let ix_lo = ceil_index(to_col(lo), -self.slack, width + self.slack + 1);
-        let ix_hi = floor_index(to_col(hi), -self.slack - 1, width + self.slack);
-        (ix_lo <= ix_hi).then_some((ix_lo, ix_hi))
+        let run = &self.run;
+        let to_cell = |o: f32| (run.sensor + o - run.origin) * self.inv_cs - 0.5;
+        let first = ceil_index(to_cell(lo), -self.slack, run.len + self.slack + 1);
+        let last = floor_index(to_cell(hi), -self.slack - 1, run.len + self.slack);
+        (first <= last).then_some((first, last))
     }
 
-    /// Fixed-point sensor-frame coordinates of the centre of cell
-    /// `(ix_ref, iy)`. Every cell's coordinates are the anchor cell's plus
-    /// integer multiples of the column and row steps, so they do not depend
-    /// on where a scan of a row starts; the steps' rounding (under
-    /// 2^-frac·h each) adds up to less than a thousandth of a lattice step
-    /// across the cone.
-    #[inline]
-    fn row_anchor(&self, iy: i64) -> (i32, i32) {
-        let k = iy.wrapping_sub(self.iy_ref) as i32;
-        (
-            self.anchor.0.wrapping_add(k.wrapping_mul(self.row_step.0)),
-            self.anchor.1.wrapping_add(k.wrapping_mul(self.row_step.1)),
-        )
-    }
-
-    /// Coordinates of cell `ix` of the row anchored at `anchor`.
+    /// Fixed-point sensor-frame coordinates of the centre of the cell at
+    /// `(line, run)`: the anchor's plus integer multiples of the axis steps,
+    /// so they do not depend on where or in which direction a scan reaches
+    /// the cell; the steps' rounding (under 2^-frac·h each) adds up to less
+    /// than a thousandth of a lattice step across the cone.
     #[inline(always)]
-    fn at(&self, anchor: (i32, i32), ix: i64) -> (i32, i32) {
-        let k = ix.wrapping_sub(self.ix_ref) as i32;
+    fn at(&self, line: i64, run: i64) -> (i32, i32) {
+        let k = line.wrapping_sub(self.line.at_sensor) as i32;
+        let m = run.wrapping_sub(self.run.at_sensor) as i32;
+        let (ls, rs) = (self.line.step, self.run.step);
         (
-            anchor.0.wrapping_add(k.wrapping_mul(self.step.0)),
-            anchor.1.wrapping_add(k.wrapping_mul(self.step.1)),
+            self.anchor
+                .0
+                .wrapping_add(k.wrapping_mul(ls.0))
+                .wrapping_add(m.wrapping_mul(rs.0)),
+            self.anchor
+                .1
+                .wrapping_add(k.wrapping_mul(ls.1))
+                .wrapping_add(m.wrapping_mul(rs.1)),
         )
     }
 
@@ -360,6 +390,28 @@ impl<'p> Scan<'p> {
     #[inline(always)]
     fn value(&self, (u, v): (i32, i32)) -> f32 {
         self.bands.log_odds(u, v, &self.table)
+    }
+
+    /// Fuse a run of cells, the first at coordinates `start`; returns how
+    /// many changed evidence.
+    #[inline(always)]
+    fn fuse_run<'c>(
+        &self,
+        cells: impl Iterator<Item = &'c mut f32>,
+        start: (i32, i32),
+        clamp: &Clamp,
+    ) -> usize {
+        let (du, dv) = self.run.step;
+        let (mut u, mut v) = start;
+        let mut updated = 0;
+        for cell in cells {
+            let l = self.value((u, v));
+            *cell = clamp.fuse(*cell, l);
+            updated += usize::from(l != 0.0);
+            u = u.wrapping_add(du);
+            v = v.wrapping_add(dv);
+        }
+        updated
     }
 }
 
@@ -383,44 +435,44 @@ pub(crate) fn apply(
         return update;
     };
     let layout = *grid.layout();
-    let (width, height) = (layout.width as i64, layout.height as i64);
     let clamp = layout.clamp;
-    let (scan, iy_lo, iy_hi) = Scan::new(pattern, &layout, sensor, &bands);
-    let (dui, dvi) = scan.step;
+    let (scan, first, last) = Scan::new(pattern, &layout, sensor, &bands);
+    let (run_len, line_len) = (scan.run.len, scan.line.len);
     let cells = grid.cells_mut();
 
-    for iy in iy_lo..=iy_hi {
-        let Some((ix_lo, ix_hi)) = scan.columns(iy, width) else {
+    for line in first..=last {
+        let Some((lo, hi)) = scan.run_range(line) else {
             continue;
         };
-        let anchor = scan.row_anchor(iy);
-        let (a, b) = if iy >= 0 && iy < height {
-            (ix_lo.max(0), ix_hi.min(width - 1))
+        let (a, b) = if line >= 0 && line < line_len {
+            (lo.max(0), hi.min(run_len - 1))
         } else {
-            (ix_hi + 1, ix_hi)
+            (hi + 1, hi)
         };
-        // Off-map parts of the row (rare): count only.
-        if ix_lo < a || ix_hi > b {
-            for ix in (ix_lo..a.min(ix_hi + 1)).chain((b + 1).max(ix_lo)..=ix_hi) {
-                update.off_map += usize::from(scan.value(scan.at(anchor, ix)) != 0.0);
+        // Off-map parts of the line (rare): count only.
+        if lo < a || hi > b {
+            for run in (lo..a.min(hi + 1)).chain((b + 1).max(lo)..=hi) {
+                update.off_map += usize::from(scan.value(scan.at(line, run)) != 0.0);
             }
         }
         if a > b {
             continue;
         }
-        let start = (iy * width + a) as usize;
-        let end = (iy * width + b) as usize;
-        let Some(row) = cells.get_mut(start..=end) else {
+        let start = (line * scan.line.stride + a * scan.run.stride) as usize;
+        let end = (line * scan.line.stride + b * scan.run.stride) as usize;
+        let Some(span) = cells.get_mut(start..=end) else {
             continue;
         };
-        let (mut u, mut v) = scan.at(anchor, a);
-        for cell in row {
-            let l = scan.value((u, v));
-            *cell = clamp.fuse(*cell, l);
-            update.updated += usize::from(l != 0.0);
-            u = u.wrapping_add(dui);
-            v = v.wrapping_add(dvi);
-        }
+        let first_cell = scan.at(line, a);
+        update.updated += if scan.run.stride == 1 {
+            scan.fuse_run(span.iter_mut(), first_cell, &clamp)
+        } else {
+            scan.fuse_run(
+                span.iter_mut().step_by(scan.run.stride as usize),
+                first_cell,
+                &clamp,
+            )
+        };
     }
     update
 }
@@ -528,11 +580,12 @@ mod tests {
                         let up = apply(&pr, &mut grid, &sensor, reading);
                         let bands = Bands::new(reading, cs).unwrap();
                         let (scan, _, _) = Scan::new(&pr, grid.layout(), &sensor, &bands);
+                        let along_x = scan.run.stride == 1;
                         let mut want = 0;
-                        for iy in 0..40 {
-                            let anchor = scan.row_anchor(iy);
-                            for ix in 0..48 {
-                                let l = scan.value(scan.at(anchor, ix));
+                        for iy in 0..40i64 {
+                            for ix in 0..48i64 {
+                                let (line, run) = if along_x { (iy, ix) } else { (ix, iy) };
+                                let l = scan.value(scan.at(line, run));
                                 let changed =
                                     grid.view().cells()[iy as usize * 48 + ix as usize] != 0.0;
                                 assert_eq!(
