@@ -7,10 +7,12 @@
 //! of its centre along each sensor axis, so the centres that can change lie
 //! in the cone dilated by a sensor-aligned square of half-side
 //! `t = (Cs + h)/2`, and no farther than `S + Cs/2` from the sensor (beyond
-//! that, Eq. 2 says unknown). The grid is scanned row by row; each row's
+//! that, Eq. 2 says unknown). The grid is scanned in runs of cells along the
+//! grid axis closest to the cone's axis (rows for a cone pointing within 45°
+//! of ±x, columns otherwise), so runs are as long as the cone; each run's
 //! interval is cut by three half-planes (the cone's two edges and the line
 //! behind the sensor, each moved out by the dilation) and by the chord of
-//! that circle: O(1) per row, no division. The work per reading is therefore
+//! that circle: O(1) per run, no division. The work per reading is therefore
 //! proportional to the cells the pattern covers (1.2× to 1.5× of them are
 //! visited for the paper's sonar), never to the map size.
 //!
