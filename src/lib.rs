@@ -29,3 +29,14 @@ pub use pattern::{FRACTION_EPSILON, MAX_OVERSAMPLE, Pattern, occup0, pattern_cap
 pub use pose::Pose;
 pub use rig::{RC_TANK_MOUNTS, Rig, RigUpdate};
 pub use update::{Outcome, Update};
+
+// The sizes the documentation quotes for 32-bit targets (Cortex-M), checked
+// by the thumb builds in CI.
+#[cfg(target_pointer_width = "32")]
+const _: () = {
+    use core::mem::size_of;
+    assert!(size_of::<Grid<64, 64>>() == 4 * 64 * 64 + 20);
+    assert!(size_of::<Pattern<84>>() == 4 * 84 + 60);
+    assert!(size_of::<Rig<'static, 8>>() == 24 * 8 + 4);
+    assert!(size_of::<Error>() == 12);
+};
