@@ -197,9 +197,13 @@ impl Clamp {
         self.hi
     }
 
-    /// Eq. 5 in log-odds: `clamp(prior + reading)`. One add, one max, one min.
+    /// Eq. 5 in log-odds: `clamp(prior + reading)`. One add, one max, one min
+    /// (and two tests for NaN).
     ///
-    /// Never NaN: a NaN sum becomes the lower bound.
+    /// Never NaN: a NaN operand counts as no evidence (log-odds 0), so a
+    /// corrupt cell reads as unknown rather than as certainly free or
+    /// occupied, and a corrupt cell of another map leaves this one's as it
+    /// was.
     ///
     /// # Examples
     /// ```
@@ -207,15 +211,38 @@ impl Clamp {
     /// assert_eq!(c.fuse(1.0, 2.0), 3.0);
     /// assert_eq!(c.fuse(c.upper_log_odds(), 1.0), c.upper_log_odds());
     /// assert_eq!(c.fuse(0.0, -cpm::LOG_ODDS_LIMIT), c.lower_log_odds());
+    /// assert_eq!(c.fuse(f32::NAN, 1.5), 1.5);
+    /// assert_eq!(c.fuse(f32::INFINITY, f32::NEG_INFINITY), 0.0);
     /// ```
     #[inline(always)]
     pub fn fuse(&self, prior: f32, reading: f32) -> f32 {
-        // Written as comparisons rather than f32::max/min so that it compiles
-        // to one maxss and one minss; NaN fails `> lo` and becomes `lo`.
-        let x = prior + reading;
+        let x = evidence(prior) + evidence(reading);
+        // ∞ − ∞ is the only NaN left: opposite certainties cancel.
+        self.clamp_log_odds(evidence(x))
+    }
+
+    /// [`Clamp::fuse`] for a `reading` known to be finite (a pattern value):
+    /// the update loop's form, one NaN test fewer.
+    #[inline(always)]
+    pub(crate) fn fuse_reading(&self, prior: f32, reading: f32) -> f32 {
+        // A finite reading added to a non-NaN prior is never NaN.
+        self.clamp_log_odds(evidence(prior) + reading)
+    }
+
+    /// Clamp a non-NaN log-odds into the bounds. Written as comparisons
+    /// rather than `f32::max/min` so that it compiles to one `maxss` and one
+    /// `minss` (a NaN would become `lo`; callers have removed NaN).
+    #[inline(always)]
+    fn clamp_log_odds(&self, x: f32) -> f32 {
         let x = if x > self.lo { x } else { self.lo };
         if x < self.hi { x } else { self.hi }
     }
+}
+
+/// A NaN log-odds as no evidence (0), anything else unchanged.
+#[inline(always)]
+fn evidence(l: f32) -> f32 {
+    if l.is_nan() { 0.0 } else { l }
 }
 
 impl Default for Clamp {
@@ -275,10 +302,22 @@ mod tests {
     fn bounds_never_nan() {
         let c = Clamp::PAPER;
         for prior in [c.lo, c.hi, 0.0] {
-            for r in [-LOG_ODDS_LIMIT, LOG_ODDS_LIMIT, 0.0, f32::NAN] {
+            for r in [
+                -LOG_ODDS_LIMIT,
+                LOG_ODDS_LIMIT,
+                0.0,
+                f32::NAN,
+                f32::INFINITY,
+            ] {
                 let l = c.fuse(prior, r);
                 assert!(l >= c.lo && l <= c.hi, "{prior} {r} -> {l}");
             }
+        }
+        // NaN is no evidence, on either side.
+        for prior in [c.lo, 0.0, 3.0, c.hi] {
+            assert_eq!(c.fuse(prior, f32::NAN), prior);
+            assert_eq!(c.fuse(f32::NAN, prior), prior);
+            assert_eq!(c.fuse_reading(f32::NAN, prior), prior);
         }
         assert_eq!(bayes_update(1.0, 0.0, c).unwrap(), c.lower());
         assert_eq!(bayes_update(0.0, 1.0, c).unwrap(), c.upper());

@@ -17,8 +17,8 @@
 //! `(ix, iy)` is at `iy * W + ix`, `ix` along world x, `iy` along world y, and
 //! covers `[x0 + ix·Cs, x0 + (ix+1)·Cs) × [y0 + iy·Cs, y0 + (iy+1)·Cs)`.
 //!
-//! Queries clamp what they read into the grid's bounds (a NaN reads as the
-//! lower bound), so even a buffer written by foreign code yields probabilities
+//! Queries clamp what they read into the grid's bounds (a NaN reads as
+//! unknown), so even a buffer written by foreign code yields probabilities
 //! in the clamp interval. Each query is O(1): an index check and, for
 //! probabilities, one `expf`.
 
@@ -628,19 +628,20 @@ mod tests {
         let mut cells = [0.0f32, 5.0, -5.0, 0.1, 100.0, f32::NAN];
         let v = GridViewMut::from_slice(&mut cells, 3, 2, geo(), Clamp::PAPER).unwrap();
         let c = v.view().counts(0.65, 0.35).unwrap();
-        // 5.0 and 100 (clamped) are occupied; -5 and NaN (read as the lower
-        // bound) are free; 0 and 0.1 unknown.
+        // 5.0 and 100 (clamped) are occupied; -5 is free; 0, 0.1 and NaN
+        // (no evidence) are unknown.
         assert_eq!(
             c,
             Counts {
                 occupied: 2,
-                free: 2,
-                unknown: 2
+                free: 1,
+                unknown: 3
             }
         );
+        assert_eq!(v.view().probability(2, 1), Some(0.5));
         let p = v.view().probability(1, 1).unwrap();
         assert!((p - Clamp::PAPER.upper()).abs() < 1e-7);
-        assert!(v.view().probability(2, 1).unwrap() < 1e-5);
+        assert!(v.view().probability(2, 0).unwrap() < 0.01);
     }
 
     #[test]

@@ -408,7 +408,7 @@ impl<'p> Scan<'p> {
         let mut updated = 0;
         for cell in cells {
             let l = self.value((u, v));
-            *cell = clamp.fuse(*cell, l);
+            *cell = clamp.fuse_reading(*cell, l);
             updated += usize::from(l != 0.0);
             u = u.wrapping_add(du);
             v = v.wrapping_add(dv);
