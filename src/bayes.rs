@@ -138,6 +138,9 @@ pub struct Clamp {
 }
 
 impl Clamp {
+    /// The all-zero clamp of an unplaced grid: every cell is held at 0.5.
+    pub(crate) const NONE: Clamp = Clamp { lo: 0.0, hi: 0.0 };
+
     /// The paper's bounds, `[1e-6, 1 - 1e-6]`.
     pub const PAPER: Clamp = Clamp {
         lo: PAPER_LOWER_LOG_ODDS,

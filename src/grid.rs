@@ -49,6 +49,14 @@ pub struct Geometry {
 }
 
 impl Geometry {
+    /// The all-zero geometry of an unplaced grid (cell size 0: no pattern
+    /// matches it and no world point falls in it).
+    pub(crate) const UNPLACED: Geometry = Geometry {
+        cell_size: 0.0,
+        origin_x: 0.0,
+        origin_y: 0.0,
+    };
+
     /// A geometry with cells of `cell_size` metres and the map's lower-left
     /// corner at `(origin_x, origin_y)`.
     ///
@@ -164,11 +172,12 @@ pub trait AsGridMut: AsGrid {
 
 /// A `W × H` occupancy grid that owns its cells (`4·W·H + 20` bytes).
 ///
-/// `Grid::new` is a `const fn`, so a grid can be a `static`. Note that a
-/// `static Grid` is placed in `.data` (its initial bytes, though all cells are
-/// zero, sit in flash next to the non-zero geometry); for a map that costs RAM
-/// only, keep the cells in a zeroed `static [[f32; W]; H]`, which goes to
-/// `.bss`, and wrap it with [`GridViewMut::from_rows`] when you use it.
+/// `Grid::new` is a `const fn`, so a grid can be a `static`. A
+/// `static Grid::new(..)` is placed in `.data`: its initial bytes, zero cells
+/// included, sit in flash next to the non-zero geometry. For a map that costs
+/// RAM only, make the static [`Grid::unplaced`] (all zero bytes, so `.bss`)
+/// and [`Grid::place`] it at boot, or keep the cells in a zeroed
+/// `static [[f32; W]; H]` and wrap it with [`GridViewMut::from_rows`].
 ///
 /// # Examples
 /// ```
@@ -209,6 +218,38 @@ impl<const W: usize, const H: usize> Grid<W, H> {
             clamp,
             cells: [[0.0; W]; H],
         }
+    }
+
+    /// An unknown map that is not placed in the world yet: every byte is
+    /// zero, so a `static` of it goes to `.bss` and costs RAM but no flash.
+    /// [`Grid::place`] it at boot before use. Until then it holds no
+    /// evidence: updates fail with [`Error::CellSizeMismatch`], merges with
+    /// [`Error::GeometryMismatch`], world-point queries return `None`, and
+    /// cells read 0.5.
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{Clamp, Geometry, Grid};
+    /// static EMPTY: Grid<32, 32> = Grid::unplaced(); // in .bss
+    /// let mut map: Grid<32, 32> = Grid::unplaced();
+    /// assert_eq!(map.probability_at(0.05, 0.05), None);
+    /// map.place(Geometry::new(0.1, 0.0, 0.0).unwrap(), Clamp::PAPER);
+    /// assert_eq!(map.probability_at(0.05, 0.05), Some(0.5));
+    /// ```
+    pub const fn unplaced() -> Self {
+        let () = Self::CHECK;
+        Grid {
+            geometry: Geometry::UNPLACED,
+            clamp: Clamp::NONE,
+            cells: [[0.0; W]; H],
+        }
+    }
+
+    /// Put the map in the world: its geometry and clamp bounds. The cells
+    /// are kept as they are. O(1).
+    pub fn place(&mut self, geometry: Geometry, clamp: Clamp) {
+        self.geometry = geometry;
+        self.clamp = clamp;
     }
 
     /// A read-only view.
@@ -642,6 +683,28 @@ mod tests {
         let p = v.view().probability(1, 1).unwrap();
         assert!((p - Clamp::PAPER.upper()).abs() < 1e-7);
         assert!(v.view().probability(2, 0).unwrap() < 0.01);
+    }
+
+    #[test]
+    fn unplaced_grid_holds_no_evidence_until_placed() {
+        use crate::{FieldOfView, Pattern, Pose};
+        let sonar: Pattern<512> = Pattern::new(&FieldOfView::POLAROID_6500, 0.1, 1).unwrap();
+        let empty: Pattern<8> = Pattern::empty();
+        let mut g: Grid<16, 16> = Grid::unplaced();
+        assert_eq!(g.geometry().cell_size(), 0.0);
+        let at = Pose::new(0.5, 0.5, 0.0);
+        assert_eq!(g.update(&sonar, at, 1.0), Err(Error::CellSizeMismatch));
+        assert_eq!(g.update(&empty, at, 1.0), Err(Error::CellSizeMismatch));
+        let placed: Grid<16, 16> = Grid::new(geo());
+        assert_eq!(g.merge(&placed), Err(Error::GeometryMismatch));
+        assert_eq!(g.cell_of(0.0, 0.0), None);
+        assert_eq!(g.probability(3, 3), Some(0.5));
+        assert_eq!(g.counts(0.65, 0.35).unwrap().unknown, 256);
+        assert!(g.cells().iter().all(|&c| c == 0.0));
+        g.place(Geometry::new(0.1, 0.0, 0.0).unwrap(), Clamp::PAPER);
+        assert!(g.update(&sonar, at, 1.0).unwrap().updated > 0);
+        // An empty pattern matches no placed grid either.
+        assert_eq!(g.update(&empty, at, 1.0), Err(Error::CellSizeMismatch));
     }
 
     #[test]

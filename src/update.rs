@@ -189,7 +189,10 @@ pub(crate) fn check_cell_size(
     pattern: &PatternRef<'_>,
     grid: &GridViewMut<'_>,
 ) -> Result<(), Error> {
-    if pattern.meta.cell_size == grid.layout().geometry.cell_size() {
+    // An empty pattern and an unplaced grid both have cell size 0: they
+    // match each other but nothing else, and must not scan.
+    let cs = pattern.meta.cell_size;
+    if cs == grid.layout().geometry.cell_size() && cs > 0.0 {
         Ok(())
     } else {
         Err(Error::CellSizeMismatch)
