@@ -256,7 +256,9 @@ struct Poly {
 impl Poly {
     fn from(corners: [(f32, f32); 4]) -> Self {
         let mut pts = [(0.0, 0.0); 8];
-        pts[..4].copy_from_slice(&corners);
+        for (slot, &c) in pts.iter_mut().zip(&corners) {
+            *slot = c;
+        }
         Poly { pts, len: 4 }
     }
 
