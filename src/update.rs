@@ -70,8 +70,10 @@ impl GridViewMut<'_> {
     /// `sensor` whose pattern is `pattern`: Eq. 2, 3 and 5 on every global
     /// cell the cone covers.
     ///
-    /// Work: proportional to the cells covered (see the module docs); stack:
-    /// under 300 bytes.
+    /// Work: proportional to the cells covered (see the module docs). No
+    /// heap and no recursion; the per-reading state is one `Scan` value of
+    /// of 216 bytes on a 64-bit host (under 256, asserted in the tests)
+    /// plus a few scalars.
     ///
     /// # Errors
     /// [`Error::NonFinite`] for a NaN/∞ pose or reading,
@@ -103,8 +105,9 @@ fn fmax(a: f32, b: f32) -> f32 {
     if a > b { a } else { b }
 }
 
-/// A half-plane `nx·dx + ny·dy + off >= 0` in world offsets `(dx, dy)` from
-/// the sensor, with `1/nx` for cutting a row without dividing.
+/// A half-plane `nx·dx + ny·dy + off >= 0` in offsets `(dx, dy)` from the
+/// sensor along the scan's (run, line) axes, with `1/nx` for cutting a run
+/// without dividing.
 #[derive(Debug, Clone, Copy)]
 struct HalfPlane {
     nx: f32,
@@ -128,8 +131,8 @@ impl HalfPlane {
         }
     }
 
-    /// Narrow the row interval `[lo, hi]` of `dx` at offset `dy`. Returns
-    /// `false` if the row misses the half-plane altogether.
+    /// Narrow the run interval `[lo, hi]` of `dx` on the line at offset `dy`.
+    /// Returns `false` if the line misses the half-plane altogether.
     #[inline(always)]
     fn cut(&self, dy: f32, lo: &mut f32, hi: &mut f32) -> bool {
         // nx·dx >= rhs
@@ -201,7 +204,7 @@ pub(crate) fn check_cell_size(
 
 /// `floor(f)` as an integer, `f` clamped into `[lo, hi]` first (NaN becomes
 /// `lo`), so the cast is exact. Inline integer arithmetic: `libm::floorf` is
-/// a software routine and this runs twice per row.
+/// a software routine and this runs twice per run.
 #[inline(always)]
 fn floor_index(f: f32, lo: i64, hi: i64) -> i64 {
     let f = if f > lo as f32 { f } else { lo as f32 };
@@ -606,5 +609,14 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn scan_state_is_small() {
+        assert!(
+            core::mem::size_of::<Scan<'static>>() < 256,
+            "{}",
+            core::mem::size_of::<Scan<'static>>()
+        );
     }
 }
