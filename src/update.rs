@@ -72,8 +72,8 @@ impl GridViewMut<'_> {
     ///
     /// Work: proportional to the cells covered (see the module docs). No
     /// heap and no recursion; the per-reading state is one `Scan` value of
-    /// of 216 bytes on a 64-bit host (under 256, asserted in the tests)
-    /// plus a few scalars.
+    /// 216 bytes on a 64-bit host (under 256, asserted in the tests) plus a
+    /// few scalars.
     ///
     /// # Errors
     /// [`Error::NonFinite`] for a NaN/∞ pose or reading,
@@ -613,10 +613,7 @@ mod tests {
 
     #[test]
     fn scan_state_is_small() {
-        assert!(
-            core::mem::size_of::<Scan<'static>>() < 256,
-            "{}",
-            core::mem::size_of::<Scan<'static>>()
-        );
+        let size = size_of::<Scan<'static>>();
+        assert!(size < 256, "{size}");
     }
 }
