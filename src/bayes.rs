@@ -50,9 +50,10 @@ const PAPER_LOWER_LOG_ODDS: f32 = -13.815_51;
 /// # Examples
 /// ```
 /// assert_eq!(cpm::log_odds(0.5), Ok(0.0));
-/// assert!((cpm::log_odds(0.75).unwrap() - 3.0f32.ln()).abs() < 1e-6);
+/// assert!((cpm::log_odds(0.75)? - 3.0f32.ln()).abs() < 1e-6);
 /// assert_eq!(cpm::log_odds(0.0), Ok(-cpm::LOG_ODDS_LIMIT));
 /// assert!(cpm::log_odds(f32::NAN).is_err());
+/// # Ok::<(), cpm::Error>(())
 /// ```
 pub fn log_odds(p: f32) -> Result<f32, Error> {
     if p.is_nan() {
@@ -106,11 +107,12 @@ pub fn probability(l: f32) -> f32 {
 /// use cpm::{bayes_update, Clamp};
 /// let c = Clamp::PAPER;
 /// // Two independent 0.75 readings: odds 3 · 3 = 9, p = 0.9.
-/// assert!((bayes_update(0.75, 0.75, c).unwrap() - 0.9).abs() < 1e-6);
+/// assert!((bayes_update(0.75, 0.75, c)? - 0.9).abs() < 1e-6);
 /// // 0.5 is the identity.
-/// assert_eq!(bayes_update(0.3, 0.5, c).unwrap(), 0.3);
+/// assert_eq!(bayes_update(0.3, 0.5, c)?, 0.3);
 /// // A certain reading reaches the bound, never 0 or 1.
-/// assert_eq!(bayes_update(0.3, 0.0, c).unwrap(), c.lower());
+/// assert_eq!(bayes_update(0.3, 0.0, c)?, c.lower());
+/// # Ok::<(), cpm::Error>(())
 /// ```
 pub fn bayes_update(prior: f32, reading: f32, clamp: Clamp) -> Result<f32, Error> {
     log_odds(prior)?;
@@ -155,9 +157,10 @@ impl Clamp {
     ///
     /// # Examples
     /// ```
-    /// let fast = cpm::Clamp::new(0.01, 0.99).unwrap();
+    /// let fast = cpm::Clamp::new(0.01, 0.99)?;
     /// assert!((fast.upper() - 0.99).abs() < 1e-6);
     /// assert!(cpm::Clamp::new(0.6, 0.9).is_err());
+    /// # Ok::<(), cpm::Error>(())
     /// ```
     pub fn new(lower: f32, upper: f32) -> Result<Self, Error> {
         if lower.is_nan() || upper.is_nan() {

@@ -188,7 +188,8 @@ pub trait AsGridMut: AsGrid {
 /// assert_eq!(map.probability(3, 4), Some(0.5));
 /// assert_eq!(map.probability_at(6.39, 0.0), Some(0.5));
 /// assert_eq!(map.probability_at(6.41, 0.0), None);
-/// assert_eq!(EMPTY.counts(0.65, 0.35).unwrap().unknown, 256);
+/// assert_eq!(EMPTY.counts(0.65, 0.35)?.unknown, 256);
+/// # Ok::<(), cpm::Error>(())
 /// ```
 #[derive(Debug, Clone)]
 pub struct Grid<const W: usize, const H: usize> {
@@ -233,8 +234,9 @@ impl<const W: usize, const H: usize> Grid<W, H> {
     /// static EMPTY: Grid<32, 32> = Grid::unplaced(); // in .bss
     /// let mut map: Grid<32, 32> = Grid::unplaced();
     /// assert_eq!(map.probability_at(0.05, 0.05), None);
-    /// map.place(Geometry::new(0.1, 0.0, 0.0).unwrap(), Clamp::PAPER);
+    /// map.place(Geometry::new(0.1, 0.0, 0.0)?, Clamp::PAPER);
     /// assert_eq!(map.probability_at(0.05, 0.05), Some(0.5));
+    /// # Ok::<(), cpm::Error>(())
     /// ```
     pub const fn unplaced() -> Self {
         let () = Self::CHECK;
@@ -529,9 +531,10 @@ impl<'a> GridViewMut<'a> {
     /// ```
     /// use cpm::{Clamp, Geometry, GridViewMut};
     /// let mut cells = [[0.0f32; 32]; 32];
-    /// let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+    /// let g = Geometry::new(0.1, 0.0, 0.0)?;
     /// let map = GridViewMut::from_rows(&mut cells, g, Clamp::PAPER);
     /// assert_eq!(map.view().probability(31, 31), Some(0.5));
+    /// # Ok::<(), cpm::Error>(())
     /// ```
     pub fn from_rows<const W: usize, const H: usize>(
         rows: &'a mut [[f32; W]; H],

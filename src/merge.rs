@@ -29,13 +29,14 @@ impl GridViewMut<'_> {
     /// # Examples
     /// ```
     /// use cpm::{Geometry, Grid};
-    /// let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+    /// let g = Geometry::new(0.1, 0.0, 0.0)?;
     /// let mut team: Grid<8, 8> = Grid::new(g);
     /// let robot: Grid<8, 8> = Grid::new(g);
-    /// team.merge(&robot).unwrap(); // unknown is the identity
+    /// team.merge(&robot)?; // unknown is the identity
     /// assert_eq!(team.probability(2, 2), Some(0.5));
     /// let other: Grid<8, 4> = Grid::new(g);
     /// assert!(team.merge(&other).is_err());
+    /// # Ok::<(), cpm::Error>(())
     /// ```
     pub fn merge<G: AsGrid + ?Sized>(&mut self, other: &G) -> Result<(), Error> {
         let other = other.as_grid();
@@ -61,11 +62,12 @@ impl GridViewMut<'_> {
     /// # Examples
     /// ```
     /// use cpm::{Geometry, Grid};
-    /// let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+    /// let g = Geometry::new(0.1, 0.0, 0.0)?;
     /// let mut team: Grid<16, 16> = Grid::new(g);
     /// let local: Grid<4, 4> = Grid::new(g);
     /// assert!(team.merge_window(&local, 12, 0).is_ok());
     /// assert!(team.merge_window(&local, 13, 0).is_err());
+    /// # Ok::<(), cpm::Error>(())
     /// ```
     pub fn merge_window<G: AsGrid + ?Sized>(
         &mut self,

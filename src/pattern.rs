@@ -98,8 +98,9 @@ const fn table_shape(
 /// use cpm::{pattern_capacity, FieldOfView, Pattern};
 /// const N: usize = pattern_capacity(&FieldOfView::POLAROID_6500, 0.1, 1);
 /// static SONAR: Pattern<N> = Pattern::empty();
-/// let p = Pattern::<N>::new(&FieldOfView::POLAROID_6500, 0.1, 1).unwrap();
+/// let p = Pattern::<N>::new(&FieldOfView::POLAROID_6500, 0.1, 1)?;
 /// assert_eq!(p.len(), N);
+/// # Ok::<(), cpm::Error>(())
 /// ```
 pub const fn pattern_capacity(fov: &FieldOfView, cell_size: f32, oversample: u32) -> usize {
     match table_shape(fov, cell_size, oversample) {
@@ -248,13 +249,14 @@ impl Table<'_> {
 /// use cpm::{pattern_capacity, FieldOfView, Pattern};
 /// let sonar = FieldOfView::POLAROID_6500;
 /// const N: usize = pattern_capacity(&FieldOfView::POLAROID_6500, 0.1, 1);
-/// let p: Pattern<N> = Pattern::new(&sonar, 0.1, 1).unwrap();
+/// let p: Pattern<N> = Pattern::new(&sonar, 0.1, 1)?;
 /// // A cell on the axis 1 m out is wholly inside the cone: Occup0 = 0.
 /// assert_eq!(p.occup0(1.0, 0.0), 0.0);
 /// // Far off the axis it is outside: unknown.
 /// assert_eq!(p.occup0(1.0, 0.8), 0.5);
 /// // Too small a buffer is an error, not a truncation.
 /// assert!(Pattern::<16>::new(&sonar, 0.1, 1).is_err());
+/// # Ok::<(), cpm::Error>(())
 /// ```
 #[derive(Debug, Clone)]
 pub struct Pattern<const N: usize> {

@@ -23,12 +23,13 @@ struct Mount<'p> {
 /// use cpm::{pattern_capacity, FieldOfView, Geometry, Grid, Pattern, Pose, Rig};
 /// const SONAR: FieldOfView = FieldOfView::POLAROID_6500;
 /// const N: usize = pattern_capacity(&SONAR, 0.1, 1);
-/// let pattern: Pattern<N> = Pattern::new(&SONAR, 0.1, 1).unwrap();
+/// let pattern: Pattern<N> = Pattern::new(&SONAR, 0.1, 1)?;
 /// let rig = Rig::rc_tank(&pattern);
-/// let mut map: Grid<64, 64> = Grid::new(Geometry::new(0.1, 0.0, 0.0).unwrap());
+/// let mut map: Grid<64, 64> = Grid::new(Geometry::new(0.1, 0.0, 0.0)?);
 /// let robot = Pose::new(3.2, 3.2, 0.3);
-/// let report = rig.update(&mut map, robot, &[1.0, 2.0, 2.0, 2.0, 1.5, 0.8, 2.0, 2.0]).unwrap();
+/// let report = rig.update(&mut map, robot, &[1.0, 2.0, 2.0, 2.0, 1.5, 0.8, 2.0, 2.0])?;
 /// assert!(report.updated > 0);
+/// # Ok::<(), cpm::Error>(())
 /// ```
 #[derive(Debug, Clone)]
 pub struct Rig<'p, const N: usize> {
