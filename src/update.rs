@@ -616,4 +616,55 @@ mod tests {
         let size = size_of::<Scan<'static>>();
         assert!(size < 256, "{size}");
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 96, failure_persistence: None, ..Default::default() })]
+
+        /// The brute-force comparison of [`scan_misses_no_cell`] for random
+        /// sensors, cell sizes, oversampling, poses and readings.
+        #[test]
+        fn scan_misses_no_cell_anywhere(
+            r in 0.1f32..4.0,
+            deg in 0.5f32..180.0,
+            cs_frac in 0.01f32..0.4,
+            k in 1u32..=4,
+            (fx, fy) in (-0.2f32..1.2, -0.2f32..1.2),
+            theta in -7.0f32..7.0,
+            echo in proptest::option::of(0.0f32..1.0),
+        ) {
+            extern crate std;
+            use crate::{Clamp, FieldOfView, Geometry, Pattern};
+            let fov = FieldOfView::new(r, deg.to_radians().min(core::f32::consts::PI), 0.0).unwrap();
+            let cs = (r * cs_frac).max(0.01);
+            let mut p: std::boxed::Box<Pattern<20_000>> = std::boxed::Box::new(Pattern::empty());
+            proptest::prop_assume!(p.build(&fov, cs, k).is_ok());
+            let pr = Pattern::as_ref(&p);
+            const W: usize = 72;
+            const H: usize = 64;
+            let geo = Geometry::new(cs, -1.0, 0.5).unwrap();
+            // Poses from a little off the map to a little beyond it.
+            let sensor = Pose::new(-1.0 + fx * W as f32 * cs, 0.5 + fy * H as f32 * cs, theta);
+            let reading = match echo {
+                Some(e) => Reading::Echo(e * r),
+                None => Reading::NoEcho,
+            };
+            let mut cells = std::vec![0.0f32; W * H];
+            let mut grid = GridViewMut::from_slice(&mut cells, W, H, geo, Clamp::PAPER).unwrap();
+            let up = apply(&pr, &mut grid, &sensor, reading);
+            let bands = Bands::new(reading, cs).unwrap();
+            let (scan, _, _) = Scan::new(&pr, grid.layout(), &sensor, &bands);
+            let along_x = scan.run.stride == 1;
+            let mut want = 0;
+            for iy in 0..H as i64 {
+                for ix in 0..W as i64 {
+                    let (line, run) = if along_x { (iy, ix) } else { (ix, iy) };
+                    let l = scan.value(scan.at(line, run));
+                    let changed = grid.view().cells()[iy as usize * W + ix as usize] != 0.0;
+                    proptest::prop_assert_eq!(l != 0.0, changed, "cell ({}, {})", ix, iy);
+                    want += usize::from(l != 0.0);
+                }
+            }
+            proptest::prop_assert_eq!(up.updated, want);
+        }
+    }
 }
