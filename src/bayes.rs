@@ -235,6 +235,14 @@ impl Clamp {
         self.clamp_log_odds(evidence(prior) + reading)
     }
 
+    /// A stored cell as reads see it: NaN as no evidence, the rest clamped
+    /// into the bounds. `fuse(l, 0.0)` without the two NaN tests that a
+    /// zero reading does not need.
+    #[inline(always)]
+    pub(crate) fn held(&self, l: f32) -> f32 {
+        self.clamp_log_odds(evidence(l))
+    }
+
     /// Clamp a non-NaN log-odds into the bounds. Written as comparisons
     /// rather than `f32::max/min` so that it compiles to one `maxss` and one
     /// `minss` (a NaN would become `lo`; callers have removed NaN).

@@ -442,7 +442,7 @@ impl<'a> GridView<'a> {
     /// map.
     pub fn log_odds(&self, ix: usize, iy: usize) -> Option<f32> {
         let i = self.layout.index(ix, iy)?;
-        self.cells.get(i).map(|&l| self.layout.clamp.fuse(l, 0.0))
+        self.cells.get(i).map(|&l| self.layout.clamp.held(l))
     }
 
     /// Occupancy probability of cell `(ix, iy)`; `None` off the map.
@@ -490,7 +490,7 @@ impl<'a> GridView<'a> {
         self.cells
             .iter()
             .enumerate()
-            .map(move |(i, &l)| (i % w, i / w, bayes::probability(clamp.fuse(l, 0.0))))
+            .map(move |(i, &l)| (i % w, i / w, bayes::probability(clamp.held(l))))
     }
 
     /// Counts of occupied (`p >= occupied_at`), free (`p <= free_at`) and
@@ -508,7 +508,7 @@ impl<'a> GridView<'a> {
         let clamp = self.layout.clamp;
         let mut c = Counts::default();
         for &l in self.cells {
-            let l = clamp.fuse(l, 0.0);
+            let l = clamp.held(l);
             if l >= occ {
                 c.occupied += 1;
             } else if l <= free {

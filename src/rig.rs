@@ -5,7 +5,7 @@
 use crate::grid::AsGridMut;
 use crate::pattern::PatternRef;
 use crate::update::{apply, check_cell_size};
-use crate::{Error, Pattern, Pose, Reading, Update};
+use crate::{Error, Outcome, Pattern, Pose, Reading};
 
 /// One sensor on a rig: its mounting pose on the robot and its pattern.
 #[derive(Debug, Clone, Copy)]
@@ -137,14 +137,11 @@ impl<'p, const N: usize> Rig<'p, N> {
         let rotation = libm::sincosf(robot.theta);
         for (mount, reading) in self.mounts.iter().zip(interpreted) {
             let sensor = robot.compose_with(rotation, mount.pose);
-            let u: Update = apply(&mount.pattern, &mut grid, &sensor, reading);
+            let u = apply(&mount.pattern, &mut grid, &sensor, reading);
             total.updated += u.updated;
             total.off_map += u.off_map;
-            match reading {
-                Reading::NoEcho => total.no_echo += 1,
-                Reading::Ignored => total.ignored += 1,
-                Reading::Echo(_) => {}
-            }
+            total.no_echo += usize::from(u.outcome == Outcome::NoEcho);
+            total.ignored += usize::from(u.outcome == Outcome::BelowMinRange);
         }
         Ok(total)
     }
