@@ -18,6 +18,8 @@ pub mod merge;
 pub mod pattern;
 pub mod pose;
 pub mod rig;
+#[cfg(feature = "sim")]
+pub mod sim;
 pub mod update;
 
 pub use bayes::{Clamp, LOG_ODDS_LIMIT, PAPER_LOWER, bayes_update, log_odds, probability};
