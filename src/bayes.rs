@@ -149,6 +149,45 @@ impl Clamp {
         hi: -PAPER_LOWER_LOG_ODDS,
     };
 
+    /// The widest bounds, `±LOG_ODDS_LIMIT` in log-odds (`p` within about
+    /// `1e-111` of 0 and 1, which f32 reads as exactly 0 and 1).
+    ///
+    /// Not for a robot's map — a cell there could never change again — but
+    /// for a team leader's accumulator (see [`crate::exchange`]): it holds the
+    /// unclamped sum of up to 18 maps kept in the paper's bounds
+    /// (`18 · 13.8 < 256`), and is read through
+    /// [`GridView::with_clamp`](crate::GridView::with_clamp).
+    pub const WIDEST: Clamp = Clamp {
+        lo: -LOG_ODDS_LIMIT,
+        hi: LOG_ODDS_LIMIT,
+    };
+
+    /// Bounds `[lower, upper]` in log-odds.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for NaN or ±∞, [`Error::InvalidProbability`]
+    /// unless `-LOG_ODDS_LIMIT <= lower < 0 < upper <= LOG_ODDS_LIMIT`.
+    ///
+    /// # Examples
+    /// ```
+    /// let c = cpm::Clamp::from_log_odds(-4.0, 4.0)?;
+    /// assert_eq!(c.fuse(3.0, 3.0), 4.0);
+    /// assert!(cpm::Clamp::from_log_odds(-300.0, 4.0).is_err());
+    /// # Ok::<(), cpm::Error>(())
+    /// ```
+    pub fn from_log_odds(lower: f32, upper: f32) -> Result<Self, Error> {
+        if !lower.is_finite() || !upper.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        if !((-LOG_ODDS_LIMIT..0.0).contains(&lower) && upper > 0.0 && upper <= LOG_ODDS_LIMIT) {
+            return Err(Error::InvalidProbability);
+        }
+        Ok(Clamp {
+            lo: lower,
+            hi: upper,
+        })
+    }
+
     /// Bounds `[lower, upper]` as probabilities.
     ///
     /// # Errors

@@ -434,6 +434,33 @@ impl<'a> GridView<'a> {
         self.layout.clamp
     }
 
+    /// The same cells read through other bounds. O(1), nothing is copied:
+    /// every read clamps the stored log-odds into `clamp`. A team leader
+    /// keeps the unclamped sum of its robots' maps under [`Clamp::WIDEST`]
+    /// and reads the team map (Eq. 6, clamped once) through
+    /// [`Clamp::PAPER`].
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{Clamp, Geometry, GridView};
+    /// let cells = [40.0f32, -1.0];
+    /// let g = Geometry::new(0.1, 0.0, 0.0)?;
+    /// let sum = GridView::from_slice(&cells, 2, 1, g, Clamp::WIDEST)?;
+    /// let team = sum.with_clamp(Clamp::PAPER);
+    /// assert_eq!(team.log_odds(0, 0), Some(Clamp::PAPER.upper_log_odds()));
+    /// assert_eq!(team.log_odds(1, 0), Some(-1.0));
+    /// # Ok::<(), cpm::Error>(())
+    /// ```
+    pub fn with_clamp(self, clamp: Clamp) -> GridView<'a> {
+        GridView {
+            layout: Layout {
+                clamp,
+                ..self.layout
+            },
+            cells: self.cells,
+        }
+    }
+
     pub(crate) fn layout(&self) -> &Layout {
         &self.layout
     }

@@ -12,11 +12,13 @@ pub mod area;
 pub mod bayes;
 pub mod classify;
 pub mod error;
+pub mod exchange;
 pub mod fov;
 pub mod grid;
 pub mod merge;
 pub mod pattern;
 pub mod pose;
+pub mod quality;
 pub mod rig;
 #[cfg(feature = "sim")]
 pub mod sim;

@@ -357,6 +357,50 @@ impl<const N: usize> Pattern<N> {
         Ok(())
     }
 
+    /// Cap what one reading can say (opt-in; **not** in the paper): every
+    /// entry's `Occup0` is raised to at least `floor`, so a free reading puts
+    /// a cell at no less than `floor` and an occupied one at no more than
+    /// `1 − floor` (Eq. 3). Entries outside the cone stay `0.5`.
+    ///
+    /// Eq. 1 gives `Occup0 = 0` to every cell wholly inside the cone, so
+    /// with the paper's model one reading drives such a cell to a clamp
+    /// bound and the map follows the latest reading. With a floor, evidence
+    /// accumulates: a cell at the upper bound `hi` (log-odds) needs
+    /// `⌈(hi − t) / ln((1 − floor) / floor)⌉` free readings to fall below the
+    /// log-odds threshold `t`. O(len) once; the update's cost is unchanged.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for NaN, [`Error::InvalidProbability`] unless
+    /// `0 < floor < 0.5`. The pattern is unchanged on error.
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{FieldOfView, Pattern, pattern_capacity};
+    /// const S: FieldOfView = FieldOfView::POLAROID_6500;
+    /// let mut p: Pattern<{ pattern_capacity(&S, 0.1, 1) }> = Pattern::new(&S, 0.1, 1)?;
+    /// assert_eq!(p.occup0(1.0, 0.0), 0.0); // wholly inside: certain
+    /// p.limit_certainty(0.3)?;
+    /// assert!((p.occup0(1.0, 0.0) - 0.3).abs() < 1e-6);
+    /// assert_eq!(p.occup0(1.0, 0.8), 0.5); // outside the cone: unchanged
+    /// # Ok::<(), cpm::Error>(())
+    /// ```
+    pub fn limit_certainty(&mut self, floor: f32) -> Result<(), Error> {
+        if floor.is_nan() {
+            return Err(Error::NonFinite);
+        }
+        if !(floor > 0.0 && floor < 0.5) {
+            return Err(Error::InvalidProbability);
+        }
+        let limit = log_odds_unchecked(floor);
+        let len = self.meta.len;
+        for l in self.values.iter_mut().take(len) {
+            if *l < limit {
+                *l = limit;
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn as_ref(&self) -> PatternRef<'_> {
         PatternRef {
             meta: &self.meta,
