@@ -2,6 +2,13 @@
 //! model, robots that drive scripted paths or wander, and PNG pictures.
 //!
 //! std-only, behind the `sim` cargo feature; nothing in the no_std core
-//! depends on it.
+//! depends on it. Everything random takes a caller's [`rand::Rng`], so a run
+//! is deterministic for a given seed (the tests and examples use
+//! `rand_chacha::ChaCha8Rng::seed_from_u64`).
+//!
+//! - [`world`]: polygons, the arena, ground truth, the exact cone distance.
+
 
 extern crate std;
+
+pub mod world;
