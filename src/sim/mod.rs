@@ -6,9 +6,11 @@
 //! is deterministic for a given seed (the tests and examples use
 //! `rand_chacha::ChaCha8Rng::seed_from_u64`).
 //!
-//! - [`world`]: polygons, the arena, ground truth, the exact cone distance.
+//! - [`world`]: polygons, the arena, ground truth, the exact cone distance;
+//! - [`sonar`]: the sonar model (noise, no echo, multipath).
 
 
 extern crate std;
 
+pub mod sonar;
 pub mod world;
