@@ -7,10 +7,12 @@
 //! `rand_chacha::ChaCha8Rng::seed_from_u64`).
 //!
 //! - [`world`]: polygons, the arena, ground truth, the exact cone distance;
-//! - [`sonar`]: the sonar model (noise, no echo, multipath).
-
+//! - [`sonar`]: the sonar model (noise, no echo, multipath);
+//! - [`robot`]: RC-tank kinematics, scripted and wandering drives, the
+//!   overhead-camera tracker.
 
 extern crate std;
 
+pub mod robot;
 pub mod sonar;
 pub mod world;
