@@ -9,10 +9,13 @@
 //! - [`world`]: polygons, the arena, ground truth, the exact cone distance;
 //! - [`sonar`]: the sonar model (noise, no echo, multipath);
 //! - [`robot`]: RC-tank kinematics, scripted and wandering drives, the
-//!   overhead-camera tracker.
+//!   overhead-camera tracker;
+//! - [`scenario`]: the paper's experiment, a team of robots mapping a world
+//!   and exchanging maps with a team leader.
 
 extern crate std;
 
 pub mod robot;
+pub mod scenario;
 pub mod sonar;
 pub mod world;
