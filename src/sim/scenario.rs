@@ -224,7 +224,7 @@ impl Simulation {
                 map: vec![0.0; n],
                 sent: vec![0.0; n],
                 rng: ChaCha8Rng::seed_from_u64(
-                    config.seed ^ (0x9e37_79b9_7f4a_7c15 * (i as u64 + 1)),
+                    config.seed ^ 0x9e37_79b9_7f4a_7c15u64.wrapping_mul(i as u64 + 1),
                 ),
                 readings: 0,
                 cells_sent: 0,
