@@ -69,6 +69,13 @@ pub struct Config {
     pub wander: bool,
     /// Whether to keep the single reference grid that takes every reading.
     pub reference: bool,
+    /// Metres of map beyond the arena on every side: the map's origin is
+    /// `(−margin, −margin)`. The default 0.4 m puts every cell boundary on
+    /// a multiple of 10 cm, so the faces of the paper arena's axis-aligned
+    /// walls and obstacles lie *on* cell boundaries, the hardest case for
+    /// Eq. 2 (its one-cell occupied band straddles the face); 0.35 m puts
+    /// them mid-cell.
+    pub margin: f32,
 }
 
 impl Default for Config {
@@ -84,6 +91,7 @@ impl Default for Config {
             certainty_floor: None,
             wander: false,
             reference: false,
+            margin: MARGIN,
         }
     }
 }
@@ -99,6 +107,15 @@ pub enum SetupError {
     MultipathRate(f32),
     /// The exchange period is not a positive number of seconds.
     ExchangePeriod(f32),
+    /// The margin is not a finite, non-negative number of metres.
+    Margin(f32),
+    /// The map would have more than [`MAX_CELLS`] cells.
+    MapTooLarge {
+        /// Cells across.
+        width: usize,
+        /// Cells up.
+        height: usize,
+    },
     /// The core refused a parameter (certainty floor, geometry).
     Core(Error),
 }
@@ -113,6 +130,10 @@ impl core::fmt::Display for SetupError {
             SetupError::MultipathRate(r) => write!(f, "multipath rate must be 0 to 1, not {r}"),
             SetupError::ExchangePeriod(p) => {
                 write!(f, "exchange period must be positive seconds, not {p}")
+            }
+            SetupError::Margin(m) => write!(f, "margin must be non-negative metres, not {m}"),
+            SetupError::MapTooLarge { width, height } => {
+                write!(f, "a {width} × {height} map is larger than {MAX_CELLS} cells")
             }
             SetupError::Core(e) => write!(f, "{e}"),
         }
@@ -160,8 +181,11 @@ pub struct Simulation {
     packet: Vec<Change>,
 }
 
-/// Map margin around the arena, metres: room for the walls.
-const MARGIN: f32 = 0.4;
+/// The most cells a simulated map may have (16 MiB per map): 2048 × 2048.
+pub const MAX_CELLS: usize = 1 << 22;
+
+/// The default [`Config::margin`], metres: room for the walls.
+pub const MARGIN: f32 = 0.4;
 
 /// Cells of one exchange packet (8 bytes each): 2 KiB.
 const PACKET: usize = 256;
@@ -169,9 +193,9 @@ const PACKET: usize = 256;
 impl Simulation {
     /// Set up `config` in `world`: robots at their start poses
     /// ([`paper_team`]) with empty maps. The maps cover the world's arena,
-    /// its walls and a margin, `[−0.4, extent + 0.4]` in x and y, with cells
-    /// of `config.cell_size` (128 × 128 cells of 10 cm for
-    /// [`World::paper_arena`]).
+    /// its walls and a margin, `[−margin, extent + margin]` in x and y, with
+    /// cells of `config.cell_size` (128 × 128 cells of 10 cm for
+    /// [`World::paper_arena`] and the default margin).
     ///
     /// # Errors
     /// A [`SetupError`] naming the bad parameter.
@@ -188,6 +212,9 @@ impl Simulation {
         if !(config.exchange_period.is_finite() && config.exchange_period > 0.0) {
             return Err(SetupError::ExchangePeriod(config.exchange_period));
         }
+        if !(config.margin.is_finite() && config.margin >= 0.0) {
+            return Err(SetupError::Margin(config.margin));
+        }
         let mut pattern: Box<Pattern<CAPACITY>> = Box::new(Pattern::empty());
         let sonar = SonarModel::paper()
             .with_multipath_rate(config.multipath_rate)
@@ -196,12 +223,16 @@ impl Simulation {
         if let Some(floor) = config.certainty_floor {
             pattern.limit_certainty(floor)?;
         }
-        // The arena, its walls and a margin: [-MARGIN, extent + MARGIN].
-        let geometry = Geometry::new(config.cell_size, -MARGIN, -MARGIN)?;
+        // The arena, its walls and a margin: [-margin, extent + margin].
+        let margin = config.margin;
+        let geometry = Geometry::new(config.cell_size, -margin, -margin)?;
         let cells =
-            |extent: f32| ((extent + 2.0 * MARGIN) / config.cell_size - 1e-3).ceil() as usize;
+            |extent: f32| ((extent + 2.0 * margin) / config.cell_size - 1e-3).ceil() as usize;
         let (width, height) = (cells(world.width()), cells(world.height()));
-        let n = width * height;
+        let n = width
+            .checked_mul(height)
+            .filter(|&n| n <= MAX_CELLS)
+            .ok_or(SetupError::MapTooLarge { width, height })?;
         // Checks the shape once for every view made later.
         let probe = vec![0.0; n];
         GridView::from_slice(&probe, width, height, geometry, Clamp::PAPER)?;
