@@ -9,10 +9,12 @@
 //! - [`world`]: polygons, the arena, ground truth, the exact cone distance;
 //! - [`sonar`]: the sonar model (noise, no echo, multipath);
 //! - [`robot`]: RC-tank kinematics, scripted and wandering drives, the
-//!   overhead-camera tracker.
+//!   overhead-camera tracker;
+//! - [`render`]: maps, ground truth and paths as PNG pictures.
 
 extern crate std;
 
+pub mod render;
 pub mod robot;
 pub mod sonar;
 pub mod world;
