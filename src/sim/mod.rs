@@ -10,11 +10,13 @@
 //! - [`sonar`]: the sonar model (noise, no echo, multipath);
 //! - [`robot`]: RC-tank kinematics, scripted and wandering drives, the
 //!   overhead-camera tracker;
+//! - [`render`]: maps, ground truth and paths as PNG pictures;
 //! - [`scenario`]: the paper's experiment, a team of robots mapping a world
 //!   and exchanging maps with a team leader.
 
 extern crate std;
 
+pub mod render;
 pub mod robot;
 pub mod scenario;
 pub mod sonar;
