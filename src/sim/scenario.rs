@@ -109,6 +109,8 @@ pub enum SetupError {
     ExchangePeriod(f32),
     /// The margin is not a finite, non-negative number of metres.
     Margin(f32),
+    /// The certainty floor is not in `(0, 0.5)`.
+    CertaintyFloor(f32),
     /// The map would have more than [`MAX_CELLS`] cells.
     MapTooLarge {
         /// Cells across.
@@ -131,9 +133,15 @@ impl core::fmt::Display for SetupError {
             SetupError::ExchangePeriod(p) => {
                 write!(f, "exchange period must be positive seconds, not {p}")
             }
+            SetupError::CertaintyFloor(p) => {
+                write!(f, "certainty floor must be between 0 and 0.5, not {p}")
+            }
             SetupError::Margin(m) => write!(f, "margin must be non-negative metres, not {m}"),
             SetupError::MapTooLarge { width, height } => {
-                write!(f, "a {width} × {height} map is larger than {MAX_CELLS} cells")
+                write!(
+                    f,
+                    "a {width} × {height} map is larger than {MAX_CELLS} cells"
+                )
             }
             SetupError::Core(e) => write!(f, "{e}"),
         }
@@ -221,7 +229,9 @@ impl Simulation {
             .map_err(|_| SetupError::MultipathRate(config.multipath_rate))?;
         pattern.build(&sonar.fov(), config.cell_size, 1)?;
         if let Some(floor) = config.certainty_floor {
-            pattern.limit_certainty(floor)?;
+            pattern
+                .limit_certainty(floor)
+                .map_err(|_| SetupError::CertaintyFloor(floor))?;
         }
         // The arena, its walls and a margin: [-margin, extent + margin].
         let margin = config.margin;

@@ -1,0 +1,206 @@
+//! The paper's experiment (§4.1, Fig. 4): five RC-tank robots with 8 sonars
+//! each map an arena of polygonal obstacles; a team leader fuses their maps.
+//!
+//! ```text
+//! cargo run --release --example team                 # the paper's setting
+//! cargo run --release --example team -- --help       # robots, seconds, seed, multipath, ...
+//! ```
+//!
+//! Prints the map quality of every robot and of the team map against the
+//! ground truth, and writes PNG pictures (ground truth, each robot's map, the
+//! team map, and a side-by-side figure like the paper's Fig. 4).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::Parser;
+use cpm::Clamp;
+use cpm::quality::{Quality, Thresholds};
+use cpm::sim::render::{Image, robot_colour};
+use cpm::sim::scenario::{Config, Simulation};
+use cpm::sim::world::World;
+
+/// Five simulated robots map a world together (CPM, paper §4.1).
+#[derive(Parser, Debug)]
+#[command(version)]
+struct Args {
+    /// Robots in the team (1 to 5).
+    #[arg(long, default_value_t = 5)]
+    robots: usize,
+    /// Seconds to simulate (5 sonar cycles per second).
+    #[arg(long, default_value_t = 120.0)]
+    seconds: f32,
+    /// Seed of the sonar noise, multipath errors and tracker error.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Share of sonar readings replaced by a multipath error (0 to 1).
+    #[arg(long, default_value_t = 0.0)]
+    multipath: f32,
+    /// Cell size in metres (at least 0.02).
+    #[arg(long, default_value_t = 0.1)]
+    cell_size: f32,
+    /// Add the paper's tracker error (about 5 cm and 5°) to the poses.
+    #[arg(long)]
+    tracker_error: bool,
+    /// Robots wander, avoiding obstacles with their own map, instead of
+    /// driving scripted loops.
+    #[arg(long)]
+    wander: bool,
+    /// Seconds between map exchanges with the team leader.
+    #[arg(long, default_value_t = 2.0)]
+    exchange_period: f32,
+    /// Cap one reading's certainty at this Occup0 floor (0 to 0.5; opt-in,
+    /// not in the paper).
+    #[arg(long)]
+    certainty_floor: Option<f32>,
+    /// Lower clamp bound of the maps (the paper: 1e-6).
+    #[arg(long, default_value_t = 1e-6)]
+    clamp: f32,
+    /// Metres of map beyond the arena on each side (0.4: the faces of the
+    /// arena's walls lie on cell boundaries; 0.35: mid-cell).
+    #[arg(long, default_value_t = 0.4)]
+    margin: f32,
+    /// Folder for the PNG files.
+    #[arg(long, default_value = "team-map")]
+    out: PathBuf,
+    /// Pixels per cell in the pictures.
+    #[arg(long, default_value_t = 3)]
+    scale: usize,
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
+    if !(args.seconds.is_finite() && args.seconds >= 0.0) {
+        return Err(format!(
+            "seconds must be a non-negative number, not {}",
+            args.seconds
+        )
+        .into());
+    }
+    let config = Config {
+        robots: args.robots,
+        seed: args.seed,
+        cell_size: args.cell_size,
+        multipath_rate: args.multipath,
+        tracker_error: args.tracker_error,
+        exchange_period: args.exchange_period,
+        clamp: Clamp::symmetric(args.clamp)
+            .map_err(|e| format!("--clamp {}: {e} (the lower bound, in (0, 0.5))", args.clamp))?,
+        certainty_floor: args.certainty_floor,
+        wander: args.wander,
+        reference: false,
+        margin: args.margin,
+    };
+    let started = Instant::now();
+    let mut sim = Simulation::new(config, World::paper_arena())?;
+    sim.run_until(args.seconds)?;
+    // A last exchange, so that the team map holds every reading.
+    sim.exchange()?;
+    let elapsed = started.elapsed();
+
+    let (geometry, width, height) = sim.shape();
+    let t = Thresholds::DEFAULT;
+    println!(
+        "{} robots, {:.0} s ({} cycles of 8 sonars), {}×{} cells of {} cm, seed {}, multipath {:.0}%{}",
+        sim.members().len(),
+        sim.seconds(),
+        sim.cycles(),
+        width,
+        height,
+        geometry.cell_size() * 100.0,
+        args.seed,
+        args.multipath * 100.0,
+        if args.tracker_error {
+            ", tracker error 5 cm / 5°"
+        } else {
+            ""
+        },
+    );
+    println!(
+        "map quality against ground truth (known: p <= {} free, p >= {} occupied):\n",
+        t.free_at, t.occupied_at
+    );
+    println!(
+        "| map | coverage | accuracy | obstacle precision | obstacle recall | Brier | log-loss (bit) | cells sent |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (i, m) in sim.members().iter().enumerate() {
+        let q = sim.quality(&sim.robot_map(i)?, t)?;
+        row(&format!("robot {}", i + 1), &q, &m.cells_sent.to_string());
+    }
+    let q = sim.quality(&sim.team_map()?, t)?;
+    row("**team**", &q, "");
+    println!(
+        "\nsimulated in {:.2} s wall time ({} sonar readings)",
+        elapsed.as_secs_f64(),
+        sim.members().iter().map(|m| m.readings).sum::<usize>()
+    );
+
+    std::fs::create_dir_all(&args.out)?;
+    let scale = args.scale.max(1);
+    let occupied = sim.world().occupied_cells(geometry, width, height);
+    let mut truth = Image::from_truth(&occupied, width, height, scale)
+        .ok_or("ground truth of the wrong size")?;
+    let mut team = Image::from_map(&sim.team_map()?, scale);
+    let mut robots = Vec::new();
+    for (i, m) in sim.members().iter().enumerate() {
+        let mut img = Image::from_map(&sim.robot_map(i)?, scale);
+        for pic in [&mut img, &mut team, &mut truth] {
+            pic.draw_path(m.robot.path(), geometry, scale, robot_colour(i));
+        }
+        robots.push(img);
+    }
+    let mut written = Vec::new();
+    let mut save = |img: &Image, name: &str| -> std::io::Result<()> {
+        let path = args.out.join(name);
+        img.save_png(&path)?;
+        written.push(path);
+        Ok(())
+    };
+    save(&truth, "truth.png")?;
+    for (i, img) in robots.iter().enumerate() {
+        save(img, &format!("robot-{}.png", i + 1))?;
+    }
+    save(&team, "team.png")?;
+    // Fig. 4: ground truth, every robot's map, the team map.
+    let mut panels = vec![truth.labelled("ground truth")];
+    for (i, img) in robots.iter().enumerate() {
+        panels.push(img.labelled(&format!("robot {}", i + 1)));
+    }
+    panels.push(team.labelled("team map"));
+    let columns = if panels.len() > 4 {
+        panels.len().div_ceil(2)
+    } else {
+        panels.len()
+    };
+    save(&Image::tiled(&panels, columns, 4 * scale), "figure.png")?;
+    println!("\nwrote:");
+    for p in &written {
+        println!("  {}", p.display());
+    }
+    Ok(())
+}
+
+fn row(name: &str, q: &Quality, sent: &str) {
+    let pct = |x: Option<f32>| x.map_or("-".into(), |v| format!("{:.1}%", 100.0 * v));
+    let num = |x: Option<f32>, d: usize| x.map_or("-".into(), |v| format!("{v:.d$}"));
+    println!(
+        "| {name} | {} | {} | {} | {} | {} | {} | {sent} |",
+        pct(q.coverage()),
+        pct(q.accuracy()),
+        pct(q.precision()),
+        pct(q.recall()),
+        num(q.brier(), 4),
+        num(q.log_loss(), 3),
+    );
+}
