@@ -18,7 +18,7 @@ use std::io::{self, Write};
 use std::path::Path;
 use std::vec::Vec;
 
-use crate::{Geometry, GridView, Pose};
+use crate::{AsGrid, Geometry, Pose};
 
 /// An 8-bit RGB colour.
 pub type Rgb = [u8; 3];
@@ -103,9 +103,11 @@ impl Image {
         }
     }
 
-    /// A map in the paper's gray levels ([`gray`]), `scale` pixels per cell
-    /// side (clamped to `1..=MAX_SCALE`), world y up.
-    pub fn from_map(map: &GridView<'_>, scale: usize) -> Image {
+    /// A map (a [`crate::Grid`] or a [`crate::GridView`]) in the paper's
+    /// gray levels ([`gray`]), `scale` pixels per cell side (clamped to
+    /// `1..=MAX_SCALE`), world y up.
+    pub fn from_map<G: AsGrid + ?Sized>(map: &G, scale: usize) -> Image {
+        let map = map.as_grid();
         let (w, h) = (map.width(), map.height());
         Image::from_cells(w, h, scale, |ix, iy| {
             let g = gray(map.probability(ix, iy).unwrap_or(0.5));
@@ -504,7 +506,7 @@ const FONT: [(char, [u8; 7]); 56] = [
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Clamp, log_odds};
+    use crate::{Clamp, GridView, log_odds};
     use std::vec;
 
     fn geometry() -> Geometry {

@@ -428,7 +428,8 @@ impl Tracker {
 /// | 3     | upper right        | (11, 11) (7.4, 11) (7.4, 8) (11, 8)     |
 /// | 4     | centre, around the U | (3.6, 4.7) (8.4, 4.7) (8.4, 7.3) (3.6, 7.3) |
 ///
-/// One lap is 13.2–14.8 m: about 50 s at [`SPEED`], plus the turns.
+/// One lap is 13.2–14.8 m, 44–49 s at [`SPEED`], plus 6 s for its four
+/// quarter turns: 50–55 s, or 250–275 cycles.
 pub const PAPER_LOOPS: [[[f32; 2]; 4]; 5] = [
     [[1.0, 1.0], [4.6, 1.0], [4.6, 4.0], [1.0, 4.0]],
     [[11.0, 1.0], [11.0, 4.0], [7.4, 4.0], [7.4, 1.0]],
@@ -568,6 +569,31 @@ mod tests {
                 assert!(visits >= 4, "robot {k} corner ({x}, {y}): {visits}");
             }
         }
+    }
+
+    #[test]
+    fn paper_team_loops_clear_the_u_moved_a_metre_sideways() {
+        for dx in [-1.0, 1.0] {
+            let mut w = World::paper_arena();
+            w.move_obstacle(4, dx, 0.0).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(0);
+            let mut team = paper_team();
+            for _ in 0..600 {
+                for r in &mut team {
+                    r.step(&w, None, &[], &mut rng);
+                }
+            }
+            assert!(team.iter().all(|r| r.bumps() == 0), "{dx}");
+        }
+        // Moved further, it blocks the centre robot's loop: the test can fail.
+        let mut w = World::paper_arena();
+        w.move_obstacle(4, 1.5, 0.0).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let mut centre = paper_team().swap_remove(4);
+        for _ in 0..600 {
+            centre.step(&w, None, &[], &mut rng);
+        }
+        assert!(centre.bumps() > 0);
     }
 
     /// One lap of the team with exact sonars, mapped by the core into one

@@ -219,6 +219,32 @@ impl SonarModel {
             None => r,
         }
     }
+
+    /// One reading from each sensor of a rig: sensor `k` mounted at
+    /// `mounts[k]` (robot frame, as [`crate::RC_TANK_MOUNTS`]) on a robot at
+    /// world pose `robot`, read in order.
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::sim::{sonar::SonarModel, world::World};
+    /// use cpm::{Pose, RC_TANK_MOUNTS};
+    /// use rand::SeedableRng;
+    /// let world = World::paper_arena();
+    /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    /// let readings = SonarModel::paper().read_rig(&world, Pose::new(1.0, 1.0, 0.0), &RC_TANK_MOUNTS, &mut rng);
+    /// // The right sonar (6) looks at the bottom wall, 1 m from the centre, 0.15 m from the sonar.
+    /// assert!((readings[6] - 0.85).abs() < 0.1);
+    /// # Ok::<(), cpm::sim::world::WorldError>(())
+    /// ```
+    pub fn read_rig<R: Rng + ?Sized, const N: usize>(
+        &self,
+        world: &World,
+        robot: Pose,
+        mounts: &[Pose; N],
+        rng: &mut R,
+    ) -> [f32; N] {
+        mounts.map(|m| self.read(world, robot.compose(m), rng))
+    }
 }
 
 impl Default for SonarModel {

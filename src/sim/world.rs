@@ -315,10 +315,13 @@ impl World {
     /// walls, so it fits a 128 × 128 map of 10 cm cells
     /// ([`World::paper_geometry`]) with 35 cm to spare beyond each wall.
     ///
-    /// Obstacles (index: shape, where), with corridors of at least 1.2 m
-    /// between them, the walls and the scripted loops of
-    /// [`crate::sim::robot::paper_team`], so a 30 × 50 cm tank (footprint
-    /// radius 0.3 m) drives between them:
+    /// Obstacles (index: shape, where). Any two obstacles are at least
+    /// 1.5 m apart and every obstacle is at least 0.8 m from the walls
+    /// (the hexagon and the small triangle are the closest), so a 30 × 50 cm
+    /// tank (footprint disc of radius 0.3 m) passes between any two of
+    /// them; the U's gap is 0.8 m wide and 0.7 m deep. The scripted loops of
+    /// [`crate::sim::robot::paper_team`] keep at least 0.7 m from
+    /// everything.
     ///
     /// | # | shape                         | place (m)                      |
     /// |---|-------------------------------|--------------------------------|
@@ -332,7 +335,10 @@ impl World {
     /// | 7 | regular hexagon, radius 0.4   | centre (1.3, 6.0)              |
     /// | 8 | triangle                      | (10.4, 5.5) (11.2, 6.0) (10.4, 6.5) |
     ///
-    /// Obstacle 4 (the U) is the one the dynamic-world test moves.
+    /// Obstacle 4 (the U) is the one to move for a dynamic world: shifted
+    /// by up to ±1 m along x ([`World::move_obstacle`]`(4, ±1.0, 0.0)`) it
+    /// still clears every loop of the paper team (a unit test of the robot
+    /// module checks it).
     pub fn paper_arena() -> World {
         // Every shape below is a valid constant; a failure could only come
         // from editing them, and a unit test builds them all.
