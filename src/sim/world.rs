@@ -316,8 +316,9 @@ impl World {
     /// ([`World::paper_geometry`]) with 35 cm to spare beyond each wall.
     ///
     /// Obstacles (index: shape, where). Any two obstacles are at least
-    /// 1.5 m apart and every obstacle is at least 0.8 m from the walls
-    /// (the hexagon and the small triangle are the closest), so a 30 × 50 cm
+    /// 1.5 m apart and every obstacle but the partition (which stands on
+    /// the top wall) is at least 0.8 m from the walls (the hexagon and the
+    /// small triangle are the closest), so a 30 × 50 cm
     /// tank (footprint disc of radius 0.3 m) passes between any two of
     /// them; the U's gap is 0.8 m wide and 0.7 m deep. The scripted loops of
     /// [`crate::sim::robot::paper_team`] keep at least 0.7 m from
@@ -876,19 +877,36 @@ mod tests {
             g.origin_y() < -WALL_THICKNESS && g.origin_y() + side > w.height() + WALL_THICKNESS
         );
         let obstacles = w.obstacles();
+        // The distance between two disjoint polygons is reached at a vertex
+        // of one of them.
+        let gap = |a: &Polygon, b: &Polygon| {
+            let one = |p: &Polygon, q: &Polygon| {
+                p.vertices()
+                    .iter()
+                    .map(|&[x, y]| q.distance_to_boundary(x, y))
+                    .fold(f32::INFINITY, f32::min)
+            };
+            one(a, b).min(one(b, a))
+        };
         for (i, a) in obstacles.iter().enumerate() {
             let [x0, y0, x1, y1] = a.bounds();
             assert!(
                 x0 > 0.0 && y0 > 0.0 && x1 <= w.width() && y1 <= w.height(),
                 "{i}"
             );
-            // At least one footprint diameter (0.6 m) of clearance between
-            // obstacles: no vertex of one is that close to another.
-            for (j, b) in obstacles.iter().enumerate().filter(|&(j, _)| j != i) {
-                for &[x, y] in a.vertices() {
-                    assert!(!b.contains(x, y), "{i} inside {j}");
-                    assert!(b.distance_to_boundary(x, y) > 0.6, "{i} near {j}");
-                }
+            for (j, b) in obstacles.iter().enumerate().skip(i + 1) {
+                assert!(a.vertices().iter().all(|&[x, y]| !b.contains(x, y)));
+                assert!(gap(a, b) >= 1.5 - 1e-4, "{i} and {j}: {}", gap(a, b));
+            }
+            let to_walls = w
+                .walls()
+                .iter()
+                .map(|wall| gap(a, wall))
+                .fold(f32::INFINITY, f32::min);
+            if i == 5 {
+                assert!(to_walls < 1e-6, "the partition stands on the top wall");
+            } else {
+                assert!(to_walls >= 0.8 - 1e-4, "{i}: {to_walls}");
             }
         }
         // Convex and non-convex shapes are both there.
