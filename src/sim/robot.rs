@@ -442,6 +442,37 @@ pub const PAPER_LOOPS: [[[f32; 2]; 4]; 5] = [
 /// robot `k` starts at the first corner of [`PAPER_LOOPS`]`[k]`, facing the
 /// second, and drives the loop forever (a unit test checks that no loop
 /// ever bumps). Take the first `n` for a smaller team.
+///
+/// # Examples
+/// The whole simulated cycle: true pose, sonar readings, the core's rig
+/// update at the tracked pose, one step of the drive; then a picture.
+/// ```
+/// use cpm::sim::{render::{robot_colour, Image}, robot::{paper_team, Tracker}};
+/// use cpm::sim::{sonar::SonarModel, world::World};
+/// use cpm::{pattern_capacity, FieldOfView, Grid, Pattern, Rig, RC_TANK_MOUNTS};
+/// use rand::SeedableRng;
+/// const SONAR: FieldOfView = FieldOfView::POLAROID_6500;
+/// const N: usize = pattern_capacity(&SONAR, 0.1, 1);
+/// let world = World::paper_arena();
+/// let pattern: Pattern<N> = Pattern::new(&SONAR, 0.1, 1)?;
+/// let rig = Rig::rc_tank(&pattern);
+/// let (sonar, tracker) = (SonarModel::paper(), Tracker::exact());
+/// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
+/// let mut robot = paper_team().swap_remove(0);
+/// let mut map: Box<Grid<128, 128>> = Box::new(Grid::new(World::paper_geometry()));
+/// for _ in 0..50 {
+///     // 10 s
+///     let truth = robot.pose();
+///     let readings = sonar.read_rig(&world, truth, &RC_TANK_MOUNTS, &mut rng);
+///     rig.update(&mut *map, tracker.observe(truth, &mut rng), &readings)?;
+///     robot.step(&world, Some(&map.view()), &readings[..5], &mut rng);
+/// }
+/// assert!(map.counts(0.65, 0.35)?.free > 500);
+/// let mut picture = Image::from_map(&*map, 2);
+/// picture.draw_path(robot.path(), World::paper_geometry(), 2, robot_colour(0));
+/// assert_eq!(picture.width(), 256);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn paper_team() -> Vec<Robot> {
     PAPER_LOOPS
         .iter()
