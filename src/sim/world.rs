@@ -388,6 +388,10 @@ impl World {
     /// The map geometry the demonstration uses with [`World::paper_arena`]:
     /// 10 cm cells, lower-left corner at (−0.4, −0.4), so a 128 × 128 grid
     /// covers [−0.4, 12.4]² — the arena, its walls and a margin.
+    ///
+    /// With this origin the arena's faces (x, y = 0 and 12) lie exactly on
+    /// cell boundaries, the hardest case for Eq. 2's one-cell echo band; an
+    /// origin half a cell off (−0.35) puts them mid-cell.
     pub const fn paper_geometry() -> Geometry {
         PAPER_GEOMETRY
     }
