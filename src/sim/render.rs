@@ -33,6 +33,10 @@ pub const BLACK: Rgb = [0, 0, 0];
 /// larger values are clamped to it, 0 is taken as 1.
 pub const MAX_SCALE: usize = 32;
 
+/// Largest width or height of an [`Image`], pixels (2¹⁵: a 3 GiB picture
+/// at most, and well inside PNG's 2³¹ limit).
+pub const MAX_SIDE: usize = 1 << 15;
+
 /// Distinct, saturated path colours for robots 0, 1, 2…, readable on both
 /// white and black (red, blue, green, orange, magenta, cyan, brown, olive).
 pub const ROBOT_COLOURS: [Rgb; 8] = [
@@ -89,10 +93,12 @@ pub struct Image {
 }
 
 impl Image {
-    /// A `width × height` picture filled with `fill`.
+    /// A `width × height` picture filled with `fill`; each side is clamped
+    /// to [`MAX_SIDE`] (what lies beyond is clipped by every drawing call).
     pub fn new(width: usize, height: usize, fill: Rgb) -> Image {
-        let n = width.saturating_mul(height);
-        let mut pixels = Vec::with_capacity(n.saturating_mul(3));
+        let (width, height) = (width.min(MAX_SIDE), height.min(MAX_SIDE));
+        let n = width * height;
+        let mut pixels = Vec::with_capacity(n * 3);
         for _ in 0..n {
             pixels.extend_from_slice(&fill);
         }
@@ -190,16 +196,31 @@ impl Image {
         }
     }
 
-    /// A straight line from pixel `(x0, y0)` to `(x1, y1)` (Bresenham), with
-    /// a square pen `pen` pixels wide (at least 1); clipped to the picture.
+    /// A straight line from pixel `from` to pixel `to` (`[column, row]`,
+    /// may lie outside), drawn with a square pen `pen` pixels wide (1 to 64).
+    /// The segment is first clipped to the picture (Liang–Barsky, in f64:
+    /// exact for end points within about ±2⁴⁰ pixels), then rasterised
+    /// (Bresenham), so the work is bounded by the picture's size whatever
+    /// the end points.
     pub fn draw_line(&mut self, from: [i64; 2], to: [i64; 2], pen: usize, colour: Rgb) {
-        let [mut x, mut y] = from;
-        let [x1, y1] = to;
+        let pen = pen.clamp(1, 64);
+        let margin = pen as f64;
+        let bounds = [
+            -margin,
+            -margin,
+            self.width as f64 + margin,
+            self.height as f64 + margin,
+        ];
+        let Some((a, b)) = clip_segment(from.map(|v| v as f64), to.map(|v| v as f64), bounds)
+        else {
+            return;
+        };
+        let [mut x, mut y] = a.map(|v| v.round() as i64);
+        let [x1, y1] = b.map(|v| v.round() as i64);
         let (dx, dy) = ((x1 - x).abs(), -(y1 - y).abs());
         let (sx, sy) = (if x < x1 { 1 } else { -1 }, if y < y1 { 1 } else { -1 });
         let mut err = dx + dy;
-        // Longest possible run; guards against a runaway on huge input.
-        for _ in 0..=(dx - dy).min(1 << 24) {
+        for _ in 0..=(dx - dy) {
             self.dab(x, y, pen, colour);
             if x == x1 && y == y1 {
                 break;
@@ -217,7 +238,7 @@ impl Image {
     }
 
     fn dab(&mut self, x: i64, y: i64, pen: usize, colour: Rgb) {
-        let pen = pen.clamp(1, 64) as i64;
+        let pen = pen as i64;
         let lo = -(pen - 1) / 2;
         for oy in lo..lo + pen {
             for ox in lo..lo + pen {
@@ -235,10 +256,21 @@ impl Image {
         };
         let ri = r.ceil() as i64;
         let [cx, cy] = centre;
-        for oy in -ri..=ri {
-            for ox in -ri..=ri {
-                if ((ox * ox + oy * oy) as f32) <= r * r {
-                    self.put_signed(cx + ox, cy + oy, colour);
+        // Only the rows and columns inside the picture.
+        let (w, h) = (self.width as i64, self.height as i64);
+        let (y0, y1) = (
+            cy.saturating_sub(ri).max(0),
+            cy.saturating_add(ri).min(h - 1),
+        );
+        let (x0, x1) = (
+            cx.saturating_sub(ri).max(0),
+            cx.saturating_add(ri).min(w - 1),
+        );
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let (ox, oy) = ((x - cx) as f32, (y - cy) as f32);
+                if ox * ox + oy * oy <= r * r {
+                    self.put_signed(x, y, colour);
                 }
             }
         }
@@ -388,13 +420,20 @@ impl Image {
                 cw
             }
         };
-        let width: usize = (0..cols).map(cw_used).sum::<usize>() + gap * (cols - 1);
-        let height = rows * ch + gap * (rows - 1);
+        let gap = gap.min(MAX_SIDE);
+        let width = (0..cols)
+            .map(cw_used)
+            .fold(gap.saturating_mul(cols - 1), usize::saturating_add);
+        let height = rows
+            .saturating_mul(ch)
+            .saturating_add(gap.saturating_mul(rows - 1));
         let mut out = Image::new(width, height, WHITE);
         for (k, p) in panels.iter().enumerate() {
             let (r, c) = (k / cols, k % cols);
-            let x: usize = (0..c).map(|j| cw_used(j) + gap).sum();
-            out.blit(p, x, r * (ch + gap));
+            let x = (0..c)
+                .map(|j| cw_used(j).saturating_add(gap))
+                .fold(0, usize::saturating_add);
+            out.blit(p, x, r.saturating_mul(ch.saturating_add(gap)));
         }
         out
     }
@@ -430,6 +469,45 @@ impl Image {
         self.encode_png(&mut w)?;
         w.flush()
     }
+}
+
+/// The part of segment `a`–`b` inside the box `[x0, y0, x1, y1]`
+/// (Liang–Barsky); `None` if none is, or for NaN.
+fn clip_segment(a: [f64; 2], b: [f64; 2], bounds: [f64; 4]) -> Option<([f64; 2], [f64; 2])> {
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    // p · t <= q for each of the four sides.
+    for (p, q) in [
+        (-d[0], a[0] - bounds[0]),
+        (d[0], bounds[2] - a[0]),
+        (-d[1], a[1] - bounds[1]),
+        (d[1], bounds[3] - a[1]),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    if t0.is_nan() || t1.is_nan() || t0 > t1 {
+        return None;
+    }
+    // Held inside the box: with end points far beyond 2⁵³ the products
+    // lose the precision to land exactly on its sides.
+    let at = |t: f64| {
+        [
+            (a[0] + d[0] * t).max(bounds[0]).min(bounds[2]),
+            (a[1] + d[1] * t).max(bounds[1]).min(bounds[3]),
+        ]
+    };
+    Some((at(t0), at(t1)))
 }
 
 /// The 5 × 7 bitmap of `ch`: seven rows, top first, bit 4 the leftmost
@@ -634,6 +712,11 @@ mod tests {
         assert_eq!(grid.pixel(0, 6), Some(BLACK));
         assert_eq!(grid.pixel(0, 5), Some(WHITE));
         assert_eq!(Image::side_by_side(&[], 3).width(), 0);
+        // Absurd sizes are clamped, not a crash.
+        let huge = Image::side_by_side(&[a.clone(), b.clone()], usize::MAX);
+        assert_eq!((huge.width(), huge.height()), (MAX_SIDE, 4));
+        assert_eq!(huge.pixel(0, 0), Some(BLACK));
+        assert_eq!(Image::new(usize::MAX, 1, WHITE).width(), MAX_SIDE);
     }
 
     #[test]
@@ -718,6 +801,24 @@ mod tests {
             );
         }
         img.fill_disc([5, 5], f32::NAN, BLACK);
-        img.draw_line([i64::MIN / 4, 0], [i64::MAX / 4, 0], 1, BLACK);
+        img.fill_disc([i64::MAX, i64::MIN], 1.0e9, BLACK);
+        let mut disc = Image::new(9, 9, WHITE);
+        disc.fill_disc([4, 4], 2.0, BLACK);
+        // The 13 pixels within 2 of the centre.
+        assert_eq!(disc.pixels().chunks(3).filter(|p| *p == BLACK).count(), 13);
+        disc.fill_disc([-3, 4], 3.0, BLACK);
+        assert_eq!(disc.pixel(0, 4), Some(BLACK));
+        assert_eq!(disc.pixel(1, 4), Some(WHITE));
+        // Far-off end points are clipped: the visible part is drawn, fast.
+        let mut img = Image::new(10, 10, WHITE);
+        img.draw_line([-1_000_000_000, 3], [1_000_000_000, 3], 1, BLACK);
+        assert!((0..10).all(|x| img.pixel(x, 3) == Some(BLACK)));
+        // Beyond f64's precision the visible part may be lost, but nothing
+        // overflows.
+        let mut extreme = img.clone();
+        extreme.draw_line([i64::MIN, i64::MIN], [i64::MAX, i64::MAX], 1, BLACK);
+        extreme.draw_line([i64::MIN, 0], [i64::MAX, 0], 5, BLACK);
+        img.draw_line([-100, -100], [-50, 200], 3, BLACK);
+        assert_eq!(img.pixels().chunks(3).filter(|p| *p == BLACK).count(), 10);
     }
 }

@@ -21,6 +21,9 @@ use crate::{FieldOfView, Geometry, Pose};
 /// fiberboard panel.
 pub const WALL_THICKNESS: f32 = 0.05;
 
+/// Most sides [`Polygon::regular`] makes (a circle to 0.1 mm at 5 m).
+pub const MAX_REGULAR_SIDES: usize = 1024;
+
 /// Why a polygon, world or edit was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
@@ -29,6 +32,8 @@ pub enum WorldError {
     NonFinite,
     /// A polygon needs at least three vertices.
     TooFewVertices,
+    /// More sides than [`MAX_REGULAR_SIDES`] for a regular polygon.
+    TooManyVertices,
     /// The polygon has (near) zero area, or two consecutive vertices coincide.
     Degenerate,
     /// Two edges of the polygon cross or touch: it is not simple.
@@ -44,6 +49,7 @@ impl core::fmt::Display for WorldError {
         f.write_str(match self {
             WorldError::NonFinite => "a coordinate is NaN or infinite",
             WorldError::TooFewVertices => "a polygon needs at least three vertices",
+            WorldError::TooManyVertices => "too many sides for a regular polygon",
             WorldError::Degenerate => "the polygon has zero area or a zero-length edge",
             WorldError::SelfIntersecting => "the polygon's edges cross: it is not simple",
             WorldError::NonPositiveSize => "a size is not positive",
@@ -132,6 +138,7 @@ impl Polygon {
     ///
     /// # Errors
     /// [`WorldError::TooFewVertices`] for `sides < 3`,
+    /// [`WorldError::TooManyVertices`] for `sides > MAX_REGULAR_SIDES`,
     /// [`WorldError::NonPositiveSize`] for `radius <= 0`, or as
     /// [`Polygon::new`].
     pub fn regular(
@@ -143,6 +150,9 @@ impl Polygon {
     ) -> Result<Polygon, WorldError> {
         if sides < 3 {
             return Err(WorldError::TooFewVertices);
+        }
+        if sides > MAX_REGULAR_SIDES {
+            return Err(WorldError::TooManyVertices);
         }
         if radius.is_nan() || radius <= 0.0 {
             return Err(WorldError::NonPositiveSize);
@@ -816,6 +826,11 @@ mod tests {
             Polygon::regular(0.0, 0.0, -1.0, 5, 0.0),
             Err(WorldError::NonPositiveSize)
         );
+        assert_eq!(
+            Polygon::regular(0.0, 0.0, 1.0, usize::MAX, 0.0),
+            Err(WorldError::TooManyVertices)
+        );
+        assert!(Polygon::regular(0.0, 0.0, 1.0, MAX_REGULAR_SIDES, 0.0).is_ok());
         assert_eq!(
             Polygon::wall(1.0, 1.0, 1.0, 1.0, 0.05),
             Err(WorldError::Degenerate)
