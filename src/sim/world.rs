@@ -21,6 +21,9 @@ use crate::{FieldOfView, Geometry, Pose};
 /// fiberboard panel.
 pub const WALL_THICKNESS: f32 = 0.05;
 
+/// Most sides [`Polygon::regular`] makes (a circle to 0.1 mm at 5 m).
+pub const MAX_REGULAR_SIDES: usize = 1024;
+
 /// Why a polygon, world or edit was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
@@ -29,6 +32,8 @@ pub enum WorldError {
     NonFinite,
     /// A polygon needs at least three vertices.
     TooFewVertices,
+    /// More sides than [`MAX_REGULAR_SIDES`] for a regular polygon.
+    TooManyVertices,
     /// The polygon has (near) zero area, or two consecutive vertices coincide.
     Degenerate,
     /// Two edges of the polygon cross or touch: it is not simple.
@@ -44,6 +49,7 @@ impl core::fmt::Display for WorldError {
         f.write_str(match self {
             WorldError::NonFinite => "a coordinate is NaN or infinite",
             WorldError::TooFewVertices => "a polygon needs at least three vertices",
+            WorldError::TooManyVertices => "too many sides for a regular polygon",
             WorldError::Degenerate => "the polygon has zero area or a zero-length edge",
             WorldError::SelfIntersecting => "the polygon's edges cross: it is not simple",
             WorldError::NonPositiveSize => "a size is not positive",
@@ -132,6 +138,7 @@ impl Polygon {
     ///
     /// # Errors
     /// [`WorldError::TooFewVertices`] for `sides < 3`,
+    /// [`WorldError::TooManyVertices`] for `sides > MAX_REGULAR_SIDES`,
     /// [`WorldError::NonPositiveSize`] for `radius <= 0`, or as
     /// [`Polygon::new`].
     pub fn regular(
@@ -143,6 +150,9 @@ impl Polygon {
     ) -> Result<Polygon, WorldError> {
         if sides < 3 {
             return Err(WorldError::TooFewVertices);
+        }
+        if sides > MAX_REGULAR_SIDES {
+            return Err(WorldError::TooManyVertices);
         }
         if radius.is_nan() || radius <= 0.0 {
             return Err(WorldError::NonPositiveSize);
@@ -316,8 +326,9 @@ impl World {
     /// ([`World::paper_geometry`]) with 35 cm to spare beyond each wall.
     ///
     /// Obstacles (index: shape, where). Any two obstacles are at least
-    /// 1.5 m apart and every obstacle is at least 0.8 m from the walls
-    /// (the hexagon and the small triangle are the closest), so a 30 × 50 cm
+    /// 1.5 m apart and every obstacle but the partition (which stands on
+    /// the top wall) is at least 0.8 m from the walls (the hexagon and the
+    /// small triangle are the closest), so a 30 × 50 cm
     /// tank (footprint disc of radius 0.3 m) passes between any two of
     /// them; the U's gap is 0.8 m wide and 0.7 m deep. The scripted loops of
     /// [`crate::sim::robot::paper_team`] keep at least 0.7 m from
@@ -387,6 +398,10 @@ impl World {
     /// The map geometry the demonstration uses with [`World::paper_arena`]:
     /// 10 cm cells, lower-left corner at (−0.4, −0.4), so a 128 × 128 grid
     /// covers [−0.4, 12.4]² — the arena, its walls and a margin.
+    ///
+    /// With this origin the arena's faces (x, y = 0 and 12) lie exactly on
+    /// cell boundaries, the hardest case for Eq. 2's one-cell echo band; an
+    /// origin half a cell off (−0.35) puts them mid-cell.
     pub const fn paper_geometry() -> Geometry {
         PAPER_GEOMETRY
     }
@@ -812,6 +827,11 @@ mod tests {
             Err(WorldError::NonPositiveSize)
         );
         assert_eq!(
+            Polygon::regular(0.0, 0.0, 1.0, usize::MAX, 0.0),
+            Err(WorldError::TooManyVertices)
+        );
+        assert!(Polygon::regular(0.0, 0.0, 1.0, MAX_REGULAR_SIDES, 0.0).is_ok());
+        assert_eq!(
             Polygon::wall(1.0, 1.0, 1.0, 1.0, 0.05),
             Err(WorldError::Degenerate)
         );
@@ -876,19 +896,36 @@ mod tests {
             g.origin_y() < -WALL_THICKNESS && g.origin_y() + side > w.height() + WALL_THICKNESS
         );
         let obstacles = w.obstacles();
+        // The distance between two disjoint polygons is reached at a vertex
+        // of one of them.
+        let gap = |a: &Polygon, b: &Polygon| {
+            let one = |p: &Polygon, q: &Polygon| {
+                p.vertices()
+                    .iter()
+                    .map(|&[x, y]| q.distance_to_boundary(x, y))
+                    .fold(f32::INFINITY, f32::min)
+            };
+            one(a, b).min(one(b, a))
+        };
         for (i, a) in obstacles.iter().enumerate() {
             let [x0, y0, x1, y1] = a.bounds();
             assert!(
                 x0 > 0.0 && y0 > 0.0 && x1 <= w.width() && y1 <= w.height(),
                 "{i}"
             );
-            // At least one footprint diameter (0.6 m) of clearance between
-            // obstacles: no vertex of one is that close to another.
-            for (j, b) in obstacles.iter().enumerate().filter(|&(j, _)| j != i) {
-                for &[x, y] in a.vertices() {
-                    assert!(!b.contains(x, y), "{i} inside {j}");
-                    assert!(b.distance_to_boundary(x, y) > 0.6, "{i} near {j}");
-                }
+            for (j, b) in obstacles.iter().enumerate().skip(i + 1) {
+                assert!(a.vertices().iter().all(|&[x, y]| !b.contains(x, y)));
+                assert!(gap(a, b) >= 1.5 - 1e-4, "{i} and {j}: {}", gap(a, b));
+            }
+            let to_walls = w
+                .walls()
+                .iter()
+                .map(|wall| gap(a, wall))
+                .fold(f32::INFINITY, f32::min);
+            if i == 5 {
+                assert!(to_walls < 1e-6, "the partition stands on the top wall");
+            } else {
+                assert!(to_walls >= 0.8 - 1e-4, "{i}: {to_walls}");
             }
         }
         // Convex and non-convex shapes are both there.
