@@ -27,7 +27,8 @@
 //! bound was hit: a robot's map is clamped as it goes, and the team map is
 //! `clamp(Σᵢ mᵢ)`, each robot's belief counted once — two robots that
 //! disagree about a cell leave it unknown, where a single grid would follow
-//! the latest reading. The crate's `tests/exchange.rs` checks both.
+//! the latest reading. The crate's `tests/team.rs` checks both on the
+//! five-robot experiment, `tests/exchange.rs` for random runs.
 //!
 //! **Cost.** Robot: one pass over its map per exchange, O(W·H) compares, and
 //! a second grid of RAM (`4·W·H` bytes). Leader: one add per received
