@@ -476,7 +476,9 @@ pub(crate) fn apply(
             scan.fuse_run(span.iter_mut(), first_cell, &clamp)
         } else {
             scan.fuse_run(
-                span.iter_mut().step_by(scan.run.stride as usize),
+                // The stride is the grid's width, at least 1; max(1) tells
+                // the compiler so, which removes step_by's panic on 0.
+                span.iter_mut().step_by((scan.run.stride as usize).max(1)),
                 first_cell,
                 &clamp,
             )
