@@ -1,0 +1,357 @@
+//! `cpm` in robot firmware: the shared script (`script.rs`) on a Cortex-M
+//! under QEMU, with the maps and the sonar pattern in `static`s (all-zero,
+//! so in `.bss`), output and exit status through semihosting.
+//!
+//! Prints the script's `result:` lines (compared bit for bit with the host by
+//! `.ci/firmware`), then `measure:` lines: the stack high-water mark of boot,
+//! of the whole script and of one rig cycle (stack painting), and instruction
+//! counts (SysTick under QEMU's `-icount shift=0`, calibrated in the same run
+//! against a loop of known length).
+//!
+//! In release builds the panic handler calls a function that does not exist,
+//! so the firmware links only if no panic is reachable from anything it
+//! calls: boot (pattern build), rig and single updates, merges, queries.
+//!
+//! Features: `map-32` / `map-128` choose the map side (64 otherwise; the
+//! Cortex-M0's 16 KiB of RAM needs `map-32`); `baseline` leaves out every
+//! `cpm` call, to measure the library's flash by difference.
+
+#![no_std]
+#![no_main]
+
+mod script;
+
+use core::cell::RefCell;
+use cortex_m::peripheral::{SYST, syst::SystClkSource};
+use cortex_m_rt::entry;
+use cortex_m_semihosting::{debug, hio};
+use critical_section::Mutex;
+use script::Line;
+
+/// Map side, cells.
+#[cfg(feature = "map-32")]
+const SIDE: usize = 32;
+#[cfg(all(feature = "map-128", not(feature = "map-32")))]
+const SIDE: usize = 128;
+#[cfg(not(any(feature = "map-32", feature = "map-128")))]
+const SIDE: usize = 64;
+
+type Map = cpm::Grid<SIDE, SIDE>;
+
+// Every static is all-zero bytes (an unplaced grid, an empty pattern, an
+// unborrowed RefCell), so each goes to .bss: RAM, no flash.
+#[cfg(not(feature = "baseline"))]
+static MAP: Mutex<RefCell<Map>> = Mutex::new(RefCell::new(Map::unplaced()));
+#[cfg(not(feature = "baseline"))]
+static TEAM: Mutex<RefCell<Map>> = Mutex::new(RefCell::new(Map::unplaced()));
+#[cfg(not(feature = "baseline"))]
+static WINDOW: Mutex<RefCell<script::Window>> =
+    Mutex::new(RefCell::new(script::Window::unplaced()));
+#[cfg(not(feature = "baseline"))]
+static SOP: Mutex<RefCell<script::Sop>> = Mutex::new(RefCell::new(script::Sop::empty()));
+
+#[entry]
+fn main() -> ! {
+    let ok = critical_section::with(run);
+    debug::exit(if ok {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
+    #[allow(clippy::empty_loop, reason = "semihosting exit does not return")]
+    loop {}
+}
+
+/// Write bytes to the host's stdout; output is best effort.
+fn out(bytes: &[u8]) {
+    if let Ok(mut stdout) = hio::hstdout() {
+        let _ = stdout.write_all(bytes);
+    }
+}
+
+#[cfg(not(feature = "baseline"))]
+fn run(cs: critical_section::CriticalSection<'_>) -> bool {
+    let (Ok(mut sop), Ok(mut map), Ok(mut window), Ok(mut team)) = (
+        SOP.borrow(cs).try_borrow_mut(),
+        MAP.borrow(cs).try_borrow_mut(),
+        WINDOW.borrow(cs).try_borrow_mut(),
+        TEAM.borrow(cs).try_borrow_mut(),
+    ) else {
+        return false;
+    };
+    let Some(mut clock) = Clock::new() else {
+        return false;
+    };
+    let mut line = Line::new();
+    #[cfg(feature = "reachable-panic")]
+    {
+        // For the CI's test of the panic check: an index the compiler cannot
+        // prove in bounds. This build must fail to link.
+        let bytes = [b'!'; 4];
+        out(&[bytes[core::hint::black_box(7)]]);
+    }
+
+    // Boot: place the maps, build the pattern in place.
+    let (booted, boot) = measure(&mut clock, |_| {
+        script::boot(&mut sop, &mut map, &mut window, &mut team)
+    });
+    if booted.is_err() {
+        out(line.str("boot failed\n").end());
+        return false;
+    }
+    // The script, then its results.
+    let (summary, whole) = measure(&mut clock, |_| {
+        script::run(&sop, &mut map, &mut window, &mut team)
+    });
+    script::report(&summary, &map, &window, &team, &mut |b| out(b));
+
+    // One rig cycle at a time, on the team map (its results are printed):
+    // the stack high-water mark over all cycles and the instructions of each.
+    let rig = cpm::Rig::rc_tank(&*sop);
+    let (mut fewest, mut most, mut sum, mut n) = (u64::MAX, 0, 0, 0);
+    let (_, cycle) = measure(&mut clock, |clock| {
+        for (robot, readings) in &script::CYCLES {
+            let start = clock.now();
+            let accepted = one_cycle(&rig, &mut team, *robot, readings);
+            let t = clock.since(start);
+            if accepted {
+                fewest = fewest.min(t);
+                most = most.max(t);
+                sum += t;
+                n += 1;
+            }
+        }
+    });
+    let instr = |ticks: u64| clock.instructions(ticks);
+    out(line
+        .str("measure: clock ")
+        .dec64(clock.calibration.0)
+        .str(" instructions per ")
+        .dec64(clock.calibration.1)
+        .str(" SysTick ticks")
+        .end());
+    for (what, m) in [("boot", boot), ("script", whole), ("rig-cycle", cycle)] {
+        line.str("measure: stack ")
+            .str(what)
+            .str(" ")
+            .dec(m.stack)
+            .str(" bytes");
+        if m.overflow {
+            line.str(" (painted area exhausted: at least)");
+        }
+        out(line.end());
+    }
+    out(line
+        .str("measure: instructions boot ")
+        .dec64(instr(boot.ticks))
+        .str(" script ")
+        .dec64(instr(whole.ticks))
+        .end());
+    out(line
+        .str("measure: instructions per rig cycle mean ")
+        .dec64(instr(sum).checked_div(n).unwrap_or(0))
+        .str(" min ")
+        .dec64(instr(fewest))
+        .str(" max ")
+        .dec64(instr(most))
+        .str(" over ")
+        .dec64(n)
+        .str(" cycles")
+        .end());
+    out(line
+        .str("measure: ram map ")
+        .dec(core::mem::size_of::<Map>())
+        .str(" pattern ")
+        .dec(core::mem::size_of::<script::Sop>())
+        .str(" window ")
+        .dec(core::mem::size_of::<script::Window>())
+        .str(" rig ")
+        .dec(core::mem::size_of::<cpm::Rig<'_, 8>>())
+        .str(" bytes")
+        .end());
+    true
+}
+
+/// One rig cycle, not inlined so that its stack is its own frame and below.
+#[cfg(not(feature = "baseline"))]
+#[inline(never)]
+fn one_cycle(rig: &cpm::Rig<'_, 8>, map: &mut Map, robot: cpm::Pose, readings: &[f32]) -> bool {
+    rig.update(map, robot, readings).is_ok()
+}
+
+/// The baseline: the same firmware with every `cpm` call left out (the
+/// clock, the stack painter and the printing stay), for the library's flash
+/// by difference.
+#[cfg(feature = "baseline")]
+fn run(_: critical_section::CriticalSection<'_>) -> bool {
+    let Some(mut clock) = Clock::new() else {
+        return false;
+    };
+    let (v, m) = measure(&mut clock, |_| {
+        // SAFETY: reads a local.
+        unsafe { core::ptr::read_volatile(&(SIDE as u32)) }
+    });
+    let mut line = Line::new();
+    out(line
+        .str("measure: baseline ")
+        .hex(v)
+        .dec(m.stack)
+        .dec64(clock.instructions(m.ticks))
+        .prob(0.5)
+        .end());
+    true
+}
+
+/// Stack and time used by a measured call.
+#[derive(Clone, Copy)]
+struct Usage {
+    /// Deepest stack below the caller's stack pointer, bytes.
+    stack: usize,
+    /// The painted area was used up: `stack` is a lower bound.
+    overflow: bool,
+    /// SysTick ticks.
+    ticks: u64,
+}
+
+const PAINT: u32 = 0xA5C3_5A3C;
+/// Paint at most this much stack (the M4's RAM is 4 MiB).
+const PAINT_MAX: usize = 32 * 1024;
+
+unsafe extern "C" {
+    /// End of `.bss`/`.uninit` (cortex-m-rt): the stack's lowest address.
+    static __sheap: u32;
+}
+
+#[inline(always)]
+fn stack_pointer() -> usize {
+    let sp: usize;
+    // SAFETY: reads the stack pointer.
+    unsafe { core::arch::asm!("mov {}, sp", out(reg) sp, options(nomem, nostack)) };
+    sp
+}
+
+/// Run `f` with the free stack painted; return what it used.
+#[inline(never)]
+fn measure<R>(clock: &mut Clock, f: impl FnOnce(&mut Clock) -> R) -> (R, Usage) {
+    let sp = stack_pointer();
+    let bottom = (&raw const __sheap as usize).max(sp.saturating_sub(PAINT_MAX));
+    // Leave 64 bytes below the stack pointer alone.
+    let top = sp.saturating_sub(64) & !3;
+    let mut p = bottom;
+    while p < top {
+        // SAFETY: [bottom, top) is free stack below this frame, word-aligned.
+        unsafe { core::ptr::write_volatile(p as *mut u32, PAINT) };
+        p += 4;
+    }
+    let start = clock.now();
+    let r = f(clock);
+    let ticks = clock.since(start);
+    let mut low = bottom;
+    // SAFETY: the same range, read back.
+    while low < top && unsafe { core::ptr::read_volatile(low as *const u32) } == PAINT {
+        low += 4;
+    }
+    let usage = Usage {
+        stack: sp - low,
+        overflow: low == bottom,
+        ticks,
+    };
+    (r, usage)
+}
+
+/// SysTick as an instruction counter. Under `-icount shift=0` QEMU's virtual
+/// clock advances 1 ns per guest instruction, and SysTick counts that clock
+/// at the board's CPU frequency; the ratio is calibrated in the run itself
+/// against a loop of known instruction count.
+struct Clock {
+    syst: SYST,
+    /// `(instructions, ticks)` of the calibration loop.
+    calibration: (u64, u64),
+    /// Ticks counted so far, carried across the 24-bit counter's wraps.
+    total: u64,
+    last: u32,
+}
+
+impl Clock {
+    fn new() -> Option<Self> {
+        let mut syst = cortex_m::Peripherals::take()?.SYST;
+        syst.set_clock_source(SystClkSource::Core);
+        syst.set_reload(0x00FF_FFFF);
+        syst.clear_current();
+        syst.enable_counter();
+        let mut clock = Clock {
+            syst,
+            calibration: (0, 0),
+            total: 0,
+            last: SYST::get_current(),
+        };
+        const SHORT: u32 = 1_000_000;
+        const LONG: u32 = 3_000_000;
+        let t0 = clock.now();
+        spin(SHORT);
+        let t1 = clock.now();
+        spin(LONG);
+        let t2 = clock.now();
+        // Two instructions per iteration; the difference cancels the call.
+        let instructions = 2 * u64::from(LONG - SHORT);
+        let ticks = (t2 - t1).saturating_sub(t1 - t0);
+        clock.calibration = (instructions, ticks);
+        (ticks > 0).then_some(clock)
+    }
+
+    /// Ticks since boot. Call at least once per counter period (16.7 M
+    /// ticks).
+    fn now(&mut self) -> u64 {
+        let _ = &self.syst;
+        let current = SYST::get_current();
+        // The counter counts down.
+        self.total += u64::from(self.last.wrapping_sub(current) & 0x00FF_FFFF);
+        self.last = current;
+        self.total
+    }
+
+    fn since(&mut self, start: u64) -> u64 {
+        self.now() - start
+    }
+
+    fn instructions(&self, ticks: u64) -> u64 {
+        let (i, t) = self.calibration;
+        (ticks * i + t / 2).checked_div(t).unwrap_or(0)
+    }
+}
+
+/// A loop of exactly `2 · n` instructions (`subs`, `bne`).
+#[inline(never)]
+fn spin(n: u32) {
+    // SAFETY: a register-only countdown.
+    unsafe {
+        core::arch::asm!(
+            "2:",
+            "subs {n}, #1",
+            "bne 2b",
+            n = inout(reg) n => _,
+            options(nomem, nostack),
+        );
+    }
+}
+
+#[cfg(not(debug_assertions))]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
+    unsafe extern "C" {
+        /// Does not exist: a release build that can reach a panic fails to
+        /// link with an undefined reference to this symbol.
+        fn cpm_firmware_error_a_panic_is_reachable() -> !;
+    }
+    // SAFETY: never linked; the link fails instead.
+    unsafe { cpm_firmware_error_a_panic_is_reachable() }
+}
+
+#[cfg(debug_assertions)]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
+    out(b"panic\n");
+    debug::exit(debug::EXIT_FAILURE);
+    #[allow(clippy::empty_loop, reason = "semihosting exit does not return")]
+    loop {}
+}
