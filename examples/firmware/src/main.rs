@@ -109,17 +109,29 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
     // the stack high-water mark over all cycles and the instructions of each.
     let rig = cpm::Rig::rc_tank(&*sop);
     let (mut fewest, mut most, mut sum, mut n) = (u64::MAX, 0, 0, 0);
+    let mut touched = 0;
     let (_, cycle) = measure(&mut clock, |clock| {
         for (robot, readings) in &script::CYCLES {
             let start = clock.now();
-            let accepted = one_cycle(&rig, &mut team, *robot, readings);
+            let report = one_cycle(&rig, &mut team, *robot, readings);
             let t = clock.since(start);
-            if accepted {
+            if let Some(updated) = report {
                 fewest = fewest.min(t);
                 most = most.max(t);
                 sum += t;
                 n += 1;
+                touched += updated;
             }
+        }
+    });
+    // The same for the single readings, on the window map.
+    let (mut single_ticks, mut singles) = (0, 0);
+    let (_, single) = measure(&mut clock, |clock| {
+        for (sensor, reading) in &script::SINGLES {
+            let start = clock.now();
+            let accepted = one_reading(&sop, &mut window, *sensor, *reading);
+            single_ticks += clock.since(start);
+            singles += u64::from(accepted);
         }
     });
     let instr = |ticks: u64| clock.instructions(ticks);
@@ -130,7 +142,12 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
         .dec64(clock.calibration.1)
         .str(" SysTick ticks")
         .end());
-    for (what, m) in [("boot", boot), ("script", whole), ("rig-cycle", cycle)] {
+    for (what, m) in [
+        ("boot", boot),
+        ("script", whole),
+        ("rig-cycle", cycle),
+        ("single-reading", single),
+    ] {
         line.str("measure: stack ")
             .str(what)
             .str(" ")
@@ -156,7 +173,18 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
         .dec64(instr(most))
         .str(" over ")
         .dec64(n)
-        .str(" cycles")
+        .str(" cycles, ")
+        .dec64(instr(sum).checked_div(touched as u64).unwrap_or(0))
+        .str(" per touched cell (")
+        .dec(touched)
+        .str(" touched)")
+        .end());
+    out(line
+        .str("measure: instructions per single reading mean ")
+        .dec64(instr(single_ticks).checked_div(singles).unwrap_or(0))
+        .str(" over ")
+        .dec64(singles)
+        .str(" readings")
         .end());
     out(line
         .str("measure: ram map ")
@@ -175,8 +203,25 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
 /// One rig cycle, not inlined so that its stack is its own frame and below.
 #[cfg(not(feature = "baseline"))]
 #[inline(never)]
-fn one_cycle(rig: &cpm::Rig<'_, 8>, map: &mut Map, robot: cpm::Pose, readings: &[f32]) -> bool {
-    rig.update(map, robot, readings).is_ok()
+fn one_cycle(
+    rig: &cpm::Rig<'_, 8>,
+    map: &mut Map,
+    robot: cpm::Pose,
+    readings: &[f32],
+) -> Option<usize> {
+    rig.update(map, robot, readings).ok().map(|r| r.updated)
+}
+
+/// One single-sensor reading, not inlined (as [`one_cycle`]).
+#[cfg(not(feature = "baseline"))]
+#[inline(never)]
+fn one_reading(
+    sop: &script::Sop,
+    map: &mut script::Window,
+    sensor: cpm::Pose,
+    reading: f32,
+) -> bool {
+    map.update(sop, sensor, reading).is_ok()
 }
 
 /// The baseline: the same firmware with every `cpm` call left out (the

@@ -232,7 +232,7 @@ pub fn report<const S: usize>(
 /// A line of text in a fixed buffer; what does not fit is dropped. No
 /// `core::fmt`, no panic.
 pub struct Line {
-    buf: [u8; 120],
+    buf: [u8; 160],
     len: usize,
 }
 
@@ -246,7 +246,7 @@ impl Line {
     /// An empty line.
     pub const fn new() -> Self {
         Line {
-            buf: [0; 120],
+            buf: [0; 160],
             len: 0,
         }
     }
