@@ -219,6 +219,32 @@ pub fn report<const S: usize>(
         Err(_) => line.str("result: team counts failed"),
     };
     out(line.end());
+    // The other queries: by index, world point to cell and back, and every
+    // cell through the iterator (hashed: index and probability bits).
+    let (ix, iy) = team.cell_of(1.35, 1.55).unwrap_or((usize::MAX, 0));
+    let (cx, cy) = team.cell_center(ix, iy).unwrap_or((f32::NAN, f32::NAN));
+    let view = team.view();
+    let mut h: u32 = 0x811c_9dc5;
+    for (x, y, p) in team.iter() {
+        for word in [x as u32, y as u32, p.to_bits()] {
+            h = (h ^ word).wrapping_mul(0x0100_0193);
+        }
+    }
+    line.str("result: box face cell ")
+        .dec(ix)
+        .str(",")
+        .dec(iy)
+        .str(" centre bits ")
+        .hex(cx.to_bits())
+        .str(",")
+        .hex(cy.to_bits())
+        .str(" log-odds bits ")
+        .hex(view.log_odds(ix, iy).unwrap_or(f32::NAN).to_bits())
+        .str(" p bits ")
+        .hex(team.probability(ix, iy).unwrap_or(f32::NAN).to_bits())
+        .str(" iter hash ")
+        .hex(h);
+    out(line.end());
     for (label, x, y) in PROBES {
         line.str("result: p ").str(label).str(" = ");
         match team.probability_at(x, y) {
