@@ -1,38 +1,58 @@
-//! Criterion benchmarks of the core: building a pattern, one reading, one
-//! 8-sonar rig cycle, merging maps.
+//! Criterion benchmarks of the core against the alternatives a user would
+//! pick, in the same groups and over the same grids and readings:
+//!
+//! - `pattern_build`: building a sensor pattern (CPM only: the baselines have
+//!   nothing to precompute);
+//! - `reading`: one reading at headings 0°, 30°, 45°, 90°, echo and no echo;
+//! - `rig_cycle`: one cycle of the paper's 8-sonar RC-tank rig;
+//! - `merge`: Eq. 6 on 128 × 128 and 512 × 512 maps and a 128 × 128 window
+//!   into a 512 × 512 map.
+//!
+//! In `reading` and `rig_cycle` each case is measured three times: `cpm`
+//! (this crate), `raycast` (Bresenham fans with OctoMap's log-odds model,
+//! `baselines/raycast.rs`) and `nopattern` (Eq. 1 computed exactly per cell
+//! per reading, `baselines/nopattern.rs`). Function names end in the
+//! implementation, e.g. `reading/sonar_echo_raycast/10cm_30deg`. Throughput
+//! is each implementation's own count of touched cells, so criterion's
+//! "elements/s" is touched cells per second.
 //!
 //! ```text
-//! cargo bench --bench update
+//! cargo bench --bench update -- --warm-up-time 1 --measurement-time 3
+//! python3 scripts/bench_table.py        # tables with ratios, from target/criterion
 //! ```
-//!
-//! Each reading benchmark reports `updated` cells through criterion's
-//! throughput, so "elements/s" is touched cells per second.
 
-use core::f32::consts::PI;
+#[allow(dead_code, reason = "shared with the icount bench")]
+mod baselines;
+
+use baselines::nopattern::ExactGrid;
+use baselines::raycast::RayGrid;
+use baselines::workload::{
+    CELL_SIZES, HEADINGS, RIG_READINGS, SENSORS, SIDE, SONAR, readings, rig_sensors, robot_pose,
+    sensor_pose,
+};
 use core::hint::black_box;
-use cpm::{FieldOfView, Geometry, Grid, Pattern, Pose, Rig, pattern_capacity};
+use cpm::{Clamp, Geometry, Grid, Pattern, Pose, Rig, pattern_capacity};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 
-const SONAR: FieldOfView = FieldOfView::POLAROID_6500;
-const LASER: FieldOfView = match FieldOfView::new(10.0, PI / 180.0, 0.05) {
-    Ok(f) => f,
-    Err(_) => panic!("laser"),
-};
 const CAP: usize = 12_000;
 
-fn pattern(fov: &FieldOfView, cs: f32) -> Box<Pattern<CAP>> {
+fn pattern(fov: &cpm::FieldOfView, cs: f32) -> Box<Pattern<CAP>> {
     let mut p = Box::new(Pattern::empty());
     p.build(fov, cs, 1).expect("pattern fits");
     p
 }
 
+fn cm(cs: f32) -> String {
+    format!("{}cm", (cs * 100.0).round())
+}
+
 fn build(c: &mut Criterion) {
     let mut g = c.benchmark_group("pattern_build");
-    for (name, fov) in [("sonar", SONAR), ("laser", LASER)] {
-        for cs in [0.1f32, 0.05, 0.02] {
+    for (name, fov, _) in SENSORS {
+        for cs in CELL_SIZES {
             let mut p: Box<Pattern<CAP>> = Box::new(Pattern::empty());
             g.throughput(Throughput::Elements(pattern_capacity(&fov, cs, 1) as u64));
-            g.bench_function(BenchmarkId::new(name, format!("{}cm", cs * 100.0)), |b| {
+            g.bench_function(BenchmarkId::new(format!("{name}_cpm"), cm(cs)), |b| {
                 b.iter(|| p.build(black_box(&fov), black_box(cs), 1))
             });
         }
@@ -42,29 +62,38 @@ fn build(c: &mut Criterion) {
 
 fn reading(c: &mut Criterion) {
     let mut g = c.benchmark_group("reading");
-    for (name, fov, s) in [("sonar", SONAR, 1.5f32), ("laser", LASER, 7.5)] {
-        for cs in [0.1f32, 0.05, 0.02] {
+    // The exact-area baseline takes milliseconds per laser reading at 2 cm.
+    g.sample_size(20);
+    for (name, fov, echo) in SENSORS {
+        for cs in CELL_SIZES {
             let p = pattern(&fov, cs);
-            // A 512 × 512 map: 51 m at 10 cm, 10 m at 2 cm. The sonar sits in
-            // the middle; the laser near a corner, so that its 10 m beam stays
-            // on the map at every heading and cell size.
-            let mut map: Box<Grid<512, 512>> =
+            let mut map: Box<Grid<SIDE, SIDE>> =
                 Box::new(Grid::new(Geometry::new(cs, 0.0, 0.0).unwrap()));
-            let at = if name == "sonar" { 256.0 * cs } else { 0.12 };
-            for deg in [0.0f32, 30.0, 45.0, 90.0] {
-                let pose = Pose::new(at + 0.013, at + 0.007, deg.to_radians());
-                for (kind, r) in [("echo", s), ("no_echo", fov.max_range())] {
+            let mut rays = RayGrid::new(SIDE, SIDE, cs, (0.0, 0.0));
+            let mut exact = ExactGrid::new(SIDE, SIDE, cs, (0.0, 0.0));
+            for deg in HEADINGS {
+                let pose = sensor_pose(name, cs, deg);
+                for (kind, r) in readings(&fov, echo) {
+                    let param = format!("{}_{deg}deg", cm(cs));
                     let u = map.update(&p, pose, r).unwrap();
                     assert_eq!(u.off_map, 0, "{name} {cs} {deg}: the cone leaves the map");
-                    let touched = u.updated;
-                    g.throughput(Throughput::Elements(touched as u64));
-                    let id = BenchmarkId::new(
-                        format!("{name}_{kind}"),
-                        format!("{}cm_{deg}deg", cs * 100.0),
+                    g.throughput(Throughput::Elements(u.updated as u64));
+                    g.bench_function(
+                        BenchmarkId::new(format!("{name}_{kind}_cpm"), &param),
+                        |b| b.iter(|| map.update(&p, black_box(pose), black_box(r))),
                     );
-                    g.bench_function(id, |b| {
-                        b.iter(|| map.update(&p, black_box(pose), black_box(r)))
-                    });
+                    let touched = rays.insert(&fov, pose, r);
+                    g.throughput(Throughput::Elements(touched as u64));
+                    g.bench_function(
+                        BenchmarkId::new(format!("{name}_{kind}_raycast"), &param),
+                        |b| b.iter(|| rays.insert(&fov, black_box(pose), black_box(r))),
+                    );
+                    let touched = exact.insert(&fov, pose, r);
+                    g.throughput(Throughput::Elements(touched as u64));
+                    g.bench_function(
+                        BenchmarkId::new(format!("{name}_{kind}_nopattern"), &param),
+                        |b| b.iter(|| exact.insert(&fov, black_box(pose), black_box(r))),
+                    );
                 }
             }
         }
@@ -74,19 +103,40 @@ fn reading(c: &mut Criterion) {
 
 fn rig_cycle(c: &mut Criterion) {
     let mut g = c.benchmark_group("rig_cycle");
-    for cs in [0.1f32, 0.05, 0.02] {
+    g.sample_size(40);
+    for cs in CELL_SIZES {
         let p = pattern(&SONAR, cs);
         let rig = Rig::rc_tank(&*p);
-        let mut map: Box<Grid<512, 512>> =
+        let mut map: Box<Grid<SIDE, SIDE>> =
             Box::new(Grid::new(Geometry::new(cs, 0.0, 0.0).unwrap()));
-        let mid = 256.0 * cs;
-        let robot = Pose::new(mid + 0.013, mid + 0.007, 0.4);
-        let readings = [1.2, 1.6, 2.0, 0.9, 1.4, 0.7, 2.0, 1.1];
+        let robot = robot_pose(cs);
+        let readings = RIG_READINGS;
         let touched = rig.update(&mut *map, robot, &readings).unwrap().updated;
         g.throughput(Throughput::Elements(touched as u64));
+        g.bench_function(BenchmarkId::new("rc_tank_8_sonars_cpm", cm(cs)), |b| {
+            b.iter(|| rig.update(&mut *map, black_box(robot), black_box(&readings)))
+        });
+        // The baselines take the same sensor poses (one compose per sensor,
+        // as the rig does).
+        let cycle = |robot: Pose, f: &mut dyn FnMut(Pose, f32) -> usize| {
+            rig_sensors(robot)
+                .iter()
+                .zip(&readings)
+                .map(|(&s, &r)| f(s, r))
+                .sum::<usize>()
+        };
+        let mut rays = RayGrid::new(SIDE, SIDE, cs, (0.0, 0.0));
+        let touched = cycle(robot, &mut |s, r| rays.insert(&SONAR, s, r));
+        g.throughput(Throughput::Elements(touched as u64));
+        g.bench_function(BenchmarkId::new("rc_tank_8_sonars_raycast", cm(cs)), |b| {
+            b.iter(|| cycle(black_box(robot), &mut |s, r| rays.insert(&SONAR, s, r)))
+        });
+        let mut exact = ExactGrid::new(SIDE, SIDE, cs, (0.0, 0.0));
+        let touched = cycle(robot, &mut |s, r| exact.insert(&SONAR, s, r));
+        g.throughput(Throughput::Elements(touched as u64));
         g.bench_function(
-            BenchmarkId::new("rc_tank_8_sonars", format!("{}cm", cs * 100.0)),
-            |b| b.iter(|| rig.update(&mut *map, black_box(robot), black_box(&readings))),
+            BenchmarkId::new("rc_tank_8_sonars_nopattern", cm(cs)),
+            |b| b.iter(|| cycle(black_box(robot), &mut |s, r| exact.insert(&SONAR, s, r))),
         );
     }
     g.finish();
@@ -107,20 +157,78 @@ fn filled<const W: usize, const H: usize>() -> Box<Grid<W, H>> {
     map
 }
 
+/// Baseline merges on plain slices of the same maps: log-odds add and clamp
+/// without NaN handling (what a ray-casting log-odds grid does), and Eq. 6
+/// in probabilities (a map stored as `p`, one division per cell).
+fn add_clamped(a: &mut [f32], b: &[f32], clamp: Clamp) {
+    let (lo, hi) = (clamp.lower_log_odds(), clamp.upper_log_odds());
+    for (x, &y) in a.iter_mut().zip(b) {
+        let s = *x + y;
+        let s = if s > lo { s } else { lo };
+        *x = if s < hi { s } else { hi };
+    }
+}
+
+fn eq6_probability(a: &mut [f32], b: &[f32], clamp: Clamp) {
+    let (lo, hi) = (clamp.lower(), clamp.upper());
+    for (x, &y) in a.iter_mut().zip(b) {
+        let odds = *x / (1.0 - *x) * (y / (1.0 - y));
+        let p = 1.0 - 1.0 / (1.0 + odds);
+        *x = p.max(lo).min(hi);
+    }
+}
+
 fn merge(c: &mut Criterion) {
     let mut g = c.benchmark_group("merge");
-    let mut a = filled::<128, 128>();
+    let clamp = Clamp::PAPER;
+    let a = filled::<128, 128>();
     let b128 = filled::<128, 128>();
-    g.throughput(Throughput::Elements(128 * 128));
-    g.bench_function("full_128x128", |b| b.iter(|| a.merge(black_box(&*b128))));
-    let mut big = filled::<512, 512>();
+    let big = filled::<512, 512>();
     let b512 = filled::<512, 512>();
-    g.throughput(Throughput::Elements(512 * 512));
-    g.bench_function("full_512x512", |b| b.iter(|| big.merge(black_box(&*b512))));
+    let prob = |m: &[f32]| m.iter().map(|&l| cpm::probability(l)).collect::<Vec<f32>>();
+    for (name, x, y) in [
+        ("full_128x128", a.cells(), b128.cells()),
+        ("full_512x512", big.cells(), b512.cells()),
+    ] {
+        g.throughput(Throughput::Elements(x.len() as u64));
+        let side = if x.len() == 128 * 128 { 128 } else { 512 };
+        if side == 128 {
+            let mut m = a.clone();
+            g.bench_function(BenchmarkId::new(name, "cpm"), |b| {
+                b.iter(|| m.merge(black_box(&*b128)))
+            });
+        } else {
+            let mut m = big.clone();
+            g.bench_function(BenchmarkId::new(name, "cpm"), |b| {
+                b.iter(|| m.merge(black_box(&*b512)))
+            });
+        }
+        let mut xs = x.to_vec();
+        g.bench_function(BenchmarkId::new(name, "logodds_add"), |b| {
+            b.iter(|| add_clamped(&mut xs, black_box(y), clamp))
+        });
+        let (mut px, py) = (prob(x), prob(y));
+        g.bench_function(BenchmarkId::new(name, "prob_eq6"), |b| {
+            b.iter(|| eq6_probability(&mut px, black_box(&py), clamp))
+        });
+    }
     g.throughput(Throughput::Elements(128 * 128));
-    g.bench_function("window_128_into_512", |b| {
-        b.iter(|| big.merge_window(black_box(&*b128), 200, 100))
+    let mut m = big.clone();
+    g.bench_function(BenchmarkId::new("window_128_into_512", "cpm"), |b| {
+        b.iter(|| m.merge_window(black_box(&*b128), 200, 100))
     });
+    let mut xs = big.cells().to_vec();
+    g.bench_function(
+        BenchmarkId::new("window_128_into_512", "logodds_add"),
+        |b| {
+            b.iter(|| {
+                for (wy, src) in b128.cells().chunks_exact(128).enumerate() {
+                    let start = (100 + wy) * 512 + 200;
+                    add_clamped(&mut xs[start..start + 128], black_box(src), clamp);
+                }
+            })
+        },
+    );
     g.finish();
 }
 
