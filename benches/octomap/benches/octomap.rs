@@ -9,7 +9,7 @@
 //! the same run.
 //!
 //! ```text
-//! cargo bench --manifest-path benches/octomap/Cargo.toml -- --warm-up-time 1 --measurement-time 3
+//! cargo bench --manifest-path benches/octomap/Cargo.toml --bench octomap -- --warm-up-time 1 --measurement-time 3
 //! ```
 
 use core::hint::black_box;
