@@ -167,12 +167,7 @@ impl<'p> PatternRef<'p> {
             row_bias: (one >> 1).wrapping_add(m.rows.wrapping_mul(one)),
             cols: m.cols as u32,
             rows: m.rows,
-            // Exactly the table's entries (the pattern stores no more), which
-            // `Table::index` relies on for its row test.
-            values: self
-                .values
-                .get(..m.cols.saturating_mul(m.rows.unsigned_abs() as usize))
-                .unwrap_or(self.values),
+            values: self.values,
         }
     }
 }
@@ -222,23 +217,14 @@ impl Table<'_> {
     /// half-way between lattice rows (round-number poses) then step through
     /// the rows one by one on both sides of the axis, instead of skipping or
     /// doubling rows as rounding `|v|` would.
-    ///
-    /// The row test `|j| < rows` is the length test `|j|·cols + i < len`:
-    /// `values` holds exactly `rows × cols` entries and never more (see
-    /// [`PatternRef::table`]), and with `i` in `[0, cols)` the two agree. In
-    /// [`Table::lookup`] the compiler merges it with the slice's own bounds
-    /// check, one compare and branch fewer per visited cell than testing the
-    /// row separately. `|j|·cols + i` is computed in `u64`, which cannot
-    /// overflow (both factors are below 2^32).
     #[inline(always)]
     pub(crate) fn index(&self, u: i32, v: i32) -> Option<usize> {
-        // ⌊u/h + ½⌋ − i_min and ⌊v/h + ½⌋, by arithmetic shifts.
+        // ⌊u/h + ½⌋ − i_min and ⌊v/h + ½⌋ + rows, by arithmetic shifts.
         let i = u.wrapping_add(self.col_bias) >> self.frac;
         let j = (v.wrapping_add(self.row_bias) >> self.frac).wrapping_sub(self.rows);
-        // i in [0, cols); negative i wraps to a huge u32.
-        if (i as u32) < self.cols {
-            let k = u64::from(j.unsigned_abs()) * u64::from(self.cols) + u64::from(i as u32);
-            usize::try_from(k).ok().filter(|&k| k < self.values.len())
+        // i in [0, cols) and |j| < rows; negative i wraps to a huge u32.
+        if (i as u32) < self.cols && j.unsigned_abs() < self.rows as u32 {
+            Some(j.unsigned_abs() as usize * self.cols as usize + i as usize)
         } else {
             None
         }
