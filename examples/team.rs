@@ -16,7 +16,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use cpm::Clamp;
-use cpm::quality::{Quality, Thresholds};
+use cpm::quality::{Quality, Thresholds, assess};
 use cpm::sim::render::{Image, robot_colour};
 use cpm::sim::scenario::{Config, Simulation};
 use cpm::sim::world::World;
@@ -110,6 +110,8 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
 
     let (geometry, width, height) = sim.shape();
     let t = Thresholds::DEFAULT;
+    // The ground truth once, for every map assessed below.
+    let truth = sim.truth();
     println!(
         "{} robots, {:.0} s ({} cycles of 8 sonars), {}×{} cells of {} cm, seed {}, multipath {:.0}%{}",
         sim.members().len(),
@@ -135,10 +137,10 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("|---|---|---|---|---|---|---|---|");
     for (i, m) in sim.members().iter().enumerate() {
-        let q = sim.quality(&sim.robot_map(i)?, t)?;
+        let q = assess(&sim.robot_map(i)?, &truth, t)?;
         row(&format!("robot {}", i + 1), &q, &m.cells_sent.to_string());
     }
-    let q = sim.quality(&sim.team_map()?, t)?;
+    let q = assess(&sim.team_map()?, &truth, t)?;
     row("**team**", &q, "");
     println!(
         "\nsimulated in {:.2} s wall time ({} sonar readings)",

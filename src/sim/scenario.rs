@@ -244,8 +244,8 @@ impl Simulation {
             .filter(|&n| n <= MAX_CELLS)
             .ok_or(SetupError::MapTooLarge { width, height })?;
         // Checks the shape once for every view made later.
-        let probe = vec![0.0; n];
-        GridView::from_slice(&probe, width, height, geometry, Clamp::PAPER)?;
+        let team_sum = vec![0.0; n];
+        GridView::from_slice(&team_sum, width, height, geometry, Clamp::WIDEST)?;
         let tracker = if config.tracker_error {
             Tracker::paper()
         } else {
@@ -283,7 +283,7 @@ impl Simulation {
             width,
             height,
             members,
-            team_sum: vec![0.0; n],
+            team_sum,
             reference,
             cycle: 0,
             next_exchange,
