@@ -241,6 +241,14 @@ impl Clamp {
         }
     }
 
+    /// [`Clamp::fuse_held`] for a reading with evidence (`reading != 0.5`):
+    /// Eq. 5 and the clamp, no branch (see [`crate::cell::fuse_evidence`]
+    /// for why an unknown prior needs none).
+    #[inline(always)]
+    pub(crate) fn fuse_evidence(&self, p: f32, reading: f32) -> f32 {
+        self.clamp(eq5(p, reading))
+    }
+
     /// A stored value as reads see it: NaN as unknown (0.5), the rest
     /// clamped into the bounds.
     ///
@@ -254,15 +262,84 @@ impl Clamp {
     /// ```
     #[inline(always)]
     pub fn held(&self, p: f32) -> f32 {
-        if p.is_nan() { 0.5 } else { self.clamp(p) }
+        if SOFT_FLOAT {
+            // NaN: exponent all ones and a non-zero fraction.
+            if p.to_bits() & 0x7fff_ffff > 0x7f80_0000 {
+                0.5
+            } else {
+                self.clamp_bits(p)
+            }
+        } else if p.is_nan() {
+            0.5
+        } else {
+            self.clamp(p)
+        }
     }
 
     /// Clamp a non-NaN value into the bounds. Written as comparisons rather
-    /// than `f32::max/min` so that it compiles to one `maxss` and one `minss`.
+    /// than `f32::max/min` so that it compiles to one `maxss` and one `minss`;
+    /// on a core without an FPU, as integer comparisons of the bits.
     #[inline(always)]
     fn clamp(&self, x: f32) -> f32 {
+        if SOFT_FLOAT {
+            return self.clamp_bits(x);
+        }
         let x = if x > self.lower { x } else { self.lower };
         if x < self.upper { x } else { self.upper }
+    }
+
+    /// [`Clamp::clamp`] by integer comparisons: the bounds are positive, so
+    /// for a non-NaN `x` comparing the bits as `i32` orders as the floats do
+    /// (a negative `x`, `-0.0` included, has its sign bit set and is below
+    /// both). The same result as the float comparisons, bit for bit (tested),
+    /// without a soft-float compare call per comparison.
+    #[inline(always)]
+    fn clamp_bits(&self, x: f32) -> f32 {
+        let b = x.to_bits() as i32;
+        if b <= self.lower.to_bits() as i32 {
+            self.lower
+        } else if b >= self.upper.to_bits() as i32 {
+            self.upper
+        } else {
+            x
+        }
+    }
+}
+
+/// Whether this target computes `f32` in software (Cortex-M0/M0+/M3 and
+/// soft-float Arm, RISC-V): there the update loop compares probabilities
+/// as integers (see [`Clamp::clamp_bits`]), which gives the same results as
+/// the float comparisons at a fraction of a soft-float call. (A RISC-V core
+/// with the F extension takes this path too; it is only slower, not
+/// different.)
+pub(crate) const SOFT_FLOAT: bool = cfg!(any(
+    target_arch = "riscv32",
+    target_arch = "riscv64",
+    all(target_arch = "arm", not(target_abi = "eabihf"))
+));
+
+/// `q != 0.5` for a reading's occupancy (never NaN or `-0.0`): on a
+/// soft-float core an integer comparison of the bits.
+#[inline(always)]
+pub(crate) fn carries_evidence(q: f32) -> bool {
+    if SOFT_FLOAT {
+        q.to_bits() != 0x3f00_0000
+    } else {
+        q != 0.5
+    }
+}
+
+/// `max(a, b)` for two non-negative, non-NaN values (a pattern value and a
+/// trust floor): a `maxss`, or an integer comparison of the bits on a
+/// soft-float core (non-negative floats order as their bits).
+#[inline(always)]
+pub(crate) fn max_nonnegative(a: f32, b: f32) -> f32 {
+    if SOFT_FLOAT {
+        if a.to_bits() > b.to_bits() { a } else { b }
+    } else if a > b {
+        a
+    } else {
+        b
     }
 }
 
@@ -295,6 +372,61 @@ mod tests {
     }
 
     /// Eq. 5: (prior, reading, expected posterior) worked by hand.
+    #[test]
+    fn integer_comparisons_match_the_float_ones() {
+        extern crate std;
+        let clamps = [
+            Clamp::PAPER,
+            Clamp::new(0.01, 0.99).unwrap(),
+            Clamp::new(f32::from_bits(1), 1.0 - f32::EPSILON / 2.0).unwrap(),
+        ];
+        let mut values = std::vec![
+            0.0f32,
+            -0.0,
+            1.0,
+            0.5,
+            -1.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN_POSITIVE,
+            f32::from_bits(1),
+            7.0,
+        ];
+        let mut x = 0x1234_5678u32;
+        for _ in 0..20_000 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            let f = f32::from_bits(x);
+            if !f.is_nan() {
+                values.push(f);
+            }
+            values.push(f32::from_bits(x) % 1.0);
+        }
+        for c in clamps {
+            for &v in &values {
+                if v.is_nan() {
+                    continue;
+                }
+                let float = {
+                    let x = if v > c.lower { v } else { c.lower };
+                    if x < c.upper { x } else { c.upper }
+                };
+                assert_eq!(c.clamp_bits(v).to_bits(), float.to_bits(), "{v:e}");
+                if v.is_sign_positive() {
+                    for &w in &[0.0f32, 0.1, 0.45, v] {
+                        let m = if v > w { v } else { w };
+                        let bits = if v.to_bits() > w.to_bits() { v } else { w };
+                        assert_eq!(bits.to_bits(), m.to_bits(), "{v:e} {w}");
+                    }
+                }
+            }
+            for nan in [f32::NAN, -f32::NAN, f32::from_bits(0x7f80_0001)] {
+                assert_eq!(c.held(nan), 0.5);
+            }
+        }
+    }
+
     #[test]
     fn eq5_table() {
         let c = Clamp::PAPER;

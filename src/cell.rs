@@ -79,6 +79,20 @@ pub(crate) fn fuse_into<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
     *cell = C::write(clamp.fuse_held(was, q), *cell, was, clamp);
 }
 
+/// [`fuse_into`] for a reading that carries evidence (`q != 0.5`, in
+/// `[0, 1]`), the update loop's form: Eq. 5 then the clamp, without
+/// [`Clamp::fuse_held`]'s branch for an unknown prior. Bit-identical to it:
+/// with `p = 0.5`, `a = q/2` and `b = fl(1 − q)/2` are exact and
+/// `fl(q + fl(1 − q)) = 1` for every `q` in `[0, 1]` (for `q >= 0.5`,
+/// `1 − q` is exact; below, its rounding error of at most `2^-25` is lost
+/// in rounding the sum to 1), so Eq. 5 returns `q` itself (a pattern's
+/// `q` is 0 or at least `5e-6`, never subnormal, so `q/2` is exact).
+#[inline(always)]
+pub(crate) fn fuse_evidence<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
+    let was = cell.read(clamp);
+    *cell = C::write(clamp.fuse_evidence(was, q), *cell, was, clamp);
+}
+
 /// Shared quantizer of the compact cells: `M` codes on each side of 0.5.
 #[inline(always)]
 fn decode(k: u32, m: u32, clamp: &Clamp) -> f32 {

@@ -305,8 +305,8 @@ impl Bands {
 /// [`Bands`] in fixed point, for the update loop (see `pattern::Table`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct FixedBands {
-    free: i64,
-    occupied: i64,
+    pub(crate) free: i64,
+    pub(crate) occupied: i64,
 }
 
 impl FixedBands {

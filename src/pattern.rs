@@ -449,6 +449,27 @@ impl Table<'_> {
         }
     }
 
+    /// `(u, v)` with the table's biases added: the form
+    /// [`Table::lookup_biased`] takes.
+    #[inline(always)]
+    pub(crate) fn biased(&self, (u, v): (i32, i32)) -> (i32, i32) {
+        (u.wrapping_add(self.col_bias), v.wrapping_add(self.row_bias))
+    }
+
+    /// [`Table::lookup`] at biased coordinates ([`Table::biased`]): a run
+    /// adds the biases once, not per cell.
+    #[inline(always)]
+    pub(crate) fn lookup_biased(&self, bu: i32, bv: i32) -> f32 {
+        let i = bu >> self.frac;
+        let j = (bv >> self.frac).wrapping_sub(self.rows);
+        if (i as u32) < self.cols && j.unsigned_abs() < self.rows as u32 {
+            let idx = j.unsigned_abs() as usize * self.cols as usize + i as usize;
+            self.values.get(idx).copied().unwrap_or(0.5)
+        } else {
+            0.5
+        }
+    }
+
     /// The pattern's `Occup0` at sensor-frame point `(u, v)` (fixed
     /// point): the nearest lattice entry, `0.5` (unknown) outside.
     #[inline(always)]

@@ -32,7 +32,8 @@
 //! Cells that would be changed but lie outside the map are skipped and
 //! counted in [`Update::off_map`].
 
-use crate::cell::{Cell, fuse_into};
+use crate::bayes::{carries_evidence, max_nonnegative};
+use crate::cell::{Cell, fuse_evidence};
 use crate::classify::{Bands, FixedBands, Reading};
 use crate::grid::GridViewMut;
 use crate::grid::Layout;
@@ -228,17 +229,17 @@ pub(crate) fn check_cell_size<C: Cell>(
 /// `lo`), so the cast is exact. Inline integer arithmetic: `libm::floorf` is
 /// a software routine and this runs twice per run.
 #[inline(always)]
-fn floor_index(f: f32, lo: i64, hi: i64) -> i64 {
+fn floor_index(f: f32, lo: i32, hi: i32) -> i32 {
     let f = if f > lo as f32 { f } else { lo as f32 };
     let f = if f < hi as f32 { f } else { hi as f32 };
-    let t = f as i64;
+    let t = f as i32;
     if (t as f32) > f { t - 1 } else { t }
 }
 
 /// `ceil(f)` as an integer, clamped like [`floor_index`] but with NaN
 /// becoming `hi`, so that a NaN range `ceil_index..=floor_index` is empty.
 #[inline(always)]
-fn ceil_index(f: f32, lo: i64, hi: i64) -> i64 {
+fn ceil_index(f: f32, lo: i32, hi: i32) -> i32 {
     -floor_index(-f, -hi, -lo)
 }
 
@@ -250,11 +251,11 @@ struct Axis {
     origin: f32,
     sensor: f32,
     /// Cells on this axis, and the index step in the cell buffer.
-    len: i64,
-    stride: i64,
+    len: i32,
+    stride: i32,
     /// Index of the cell under the sensor, and the fixed-point `(u, v)`
     /// change from one cell to the next along this axis.
-    at_sensor: i64,
+    at_sensor: i32,
     step: (i32, i32),
 }
 
@@ -276,11 +277,14 @@ struct Scan<'p> {
     radius2: f32,
     /// The three half-planes, with their coefficients in (run, line) order.
     planes: [HalfPlane; 3],
-    slack: i64,
+    slack: i32,
     run: Axis,
     line: Axis,
     /// Fixed-point `(u, v)` of the centre of the cell under the sensor.
     anchor: (i32, i32),
+    /// `|run step|²` in fixed point: the second difference of `Dc²` along
+    /// a run.
+    step2: i64,
 }
 
 impl<'p> Scan<'p> {
@@ -291,7 +295,7 @@ impl<'p> Scan<'p> {
         sensor: &Pose,
         (sin, cos): (f32, f32),
         bands: &Bands,
-    ) -> (Self, i64, i64) {
+    ) -> (Self, i32, i32) {
         let meta = pattern.meta;
         let cs = meta.cell_size;
         let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
@@ -328,10 +332,11 @@ impl<'p> Scan<'p> {
         // Lines and cells beyond this many cells from the map are never
         // visited, which bounds the work for a sensor mounted far off a robot
         // at the edge (ranges beyond them come out empty).
-        let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i64;
+        let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i32;
         let table = pattern.table();
-        let (w, h) = (layout.width as i64, layout.height as i64);
-        let axis = |origin: f32, at: f32, len: i64, stride: i64, step: (f32, f32)| Axis {
+        // `check_extent` holds both sides below 2^18 cells.
+        let (w, h) = (layout.width as i32, layout.height as i32);
+        let axis = |origin: f32, at: f32, len: i32, stride: i32, step: (f32, f32)| Axis {
             origin,
             sensor: at,
             len,
@@ -355,7 +360,10 @@ impl<'p> Scan<'p> {
             -slack - 1,
             line.len + slack,
         );
+        let step2 = i64::from(run.step.0) * i64::from(run.step.0)
+            + i64::from(run.step.1) * i64::from(run.step.1);
         let scan = Scan {
+            step2,
             table,
             bands: bands.fixed(table.scale),
             cs,
@@ -375,8 +383,8 @@ impl<'p> Scan<'p> {
 
     /// The cells `[lo, hi]` to visit in line `line` (`None` if none),
     /// clamped to `slack` cells around the map.
-    #[inline]
-    fn run_range(&self, line: i64) -> Option<(i64, i64)> {
+    #[inline(always)]
+    fn run_range(&self, line: i32) -> Option<(i32, i32)> {
         let d = self.line.origin + (line as f32 + 0.5) * self.cs - self.line.sensor;
         let chord2 = self.radius2 - d * d;
         if chord2 <= 0.0 {
@@ -400,9 +408,9 @@ impl<'p> Scan<'p> {
     /// the cell; the steps' rounding (under 2^-frac·h each) adds up to less
     /// than a thousandth of a lattice step across the cone.
     #[inline(always)]
-    fn at(&self, line: i64, run: i64) -> (i32, i32) {
-        let k = line.wrapping_sub(self.line.at_sensor) as i32;
-        let m = run.wrapping_sub(self.run.at_sensor) as i32;
+    fn at(&self, line: i32, run: i32) -> (i32, i32) {
+        let k = line.wrapping_sub(self.line.at_sensor);
+        let m = run.wrapping_sub(self.run.at_sensor);
         let (ls, rs) = (self.line.step, self.run.step);
         (
             self.anchor
@@ -425,6 +433,11 @@ impl<'p> Scan<'p> {
 
     /// Fuse a run of cells, the first at coordinates `start`; returns how
     /// many changed evidence.
+    ///
+    /// Per cell: the lattice entry by two shifts and a multiply-add, `Dc²`
+    /// by two `i64` adds (its first and second differences along the run,
+    /// exactly the `u² + v²` of the cell), the band test (Eq. 2), Eq. 3
+    /// with the trust floors, and Eq. 5 on the stored probability.
     #[inline(always)]
     fn fuse_run<'c, C: Cell + 'c>(
         &self,
@@ -432,15 +445,35 @@ impl<'p> Scan<'p> {
         start: (i32, i32),
         clamp: &Clamp,
     ) -> usize {
+        let t = self.table;
         let (du, dv) = self.run.step;
-        let (mut u, mut v) = start;
+        let (mut bu, mut bv) = t.biased(start);
+        let (u0, v0) = (i64::from(start.0), i64::from(start.1));
+        // Dc² of the cell and its forward difference Dc²(m+1) − Dc²(m).
+        let mut d2 = u0 * u0 + v0 * v0;
+        let mut e = 2 * (u0 * i64::from(du) + v0 * i64::from(dv)) + self.step2;
+        let e2 = 2 * self.step2;
+        let (free, occupied) = (self.bands.free, self.bands.occupied);
+        let (free_floor, occupied_floor) = (t.free_floor, t.occupied_floor);
         let mut updated = 0;
         for cell in cells {
-            let q = self.value((u, v));
-            fuse_into(cell, q, clamp);
-            updated += usize::from(q != 0.5);
-            u = u.wrapping_add(du);
-            v = v.wrapping_add(dv);
+            let o0 = t.lookup_biased(bu, bv);
+            // Eq. 2 and 3, as `FixedBands::occupancy`.
+            let q = if d2 <= free {
+                max_nonnegative(o0, free_floor)
+            } else if d2 < occupied {
+                1.0 - max_nonnegative(o0, occupied_floor)
+            } else {
+                0.5
+            };
+            if carries_evidence(q) {
+                fuse_evidence(cell, q, clamp);
+                updated += 1;
+            }
+            bu = bu.wrapping_add(du);
+            bv = bv.wrapping_add(dv);
+            d2 = d2.wrapping_add(e);
+            e = e.wrapping_add(e2);
         }
         updated
     }
@@ -483,6 +516,7 @@ pub(crate) fn apply_rotated<C: Cell>(
     let clamp = layout.clamp;
     let (scan, first, last) = Scan::new(pattern, &layout, sensor, rotation, &bands);
     let (run_len, line_len) = (scan.run.len, scan.line.len);
+    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
     let cells = grid.cells_mut();
 
     for line in first..=last {
@@ -503,19 +537,21 @@ pub(crate) fn apply_rotated<C: Cell>(
         if a > b {
             continue;
         }
-        let start = (line * scan.line.stride + a * scan.run.stride) as usize;
-        let end = (line * scan.line.stride + b * scan.run.stride) as usize;
-        let Some(span) = cells.get_mut(start..=end) else {
+        // On the map: line, a and b are non-negative.
+        let row = (line as usize).wrapping_mul(line_stride as usize);
+        let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
+        let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
+        let Some(span) = cells.get_mut(begin..=end) else {
             continue;
         };
         let first_cell = scan.at(line, a);
-        update.updated += if scan.run.stride == 1 {
+        update.updated += if run_stride == 1 {
             scan.fuse_run(span.iter_mut(), first_cell, &clamp)
         } else {
             scan.fuse_run(
                 // The stride is the grid's width, at least 1; max(1) tells
                 // the compiler so, which removes step_by's panic on 0.
-                span.iter_mut().step_by((scan.run.stride as usize).max(1)),
+                span.iter_mut().step_by((run_stride as usize).max(1)),
                 first_cell,
                 &clamp,
             )
@@ -630,8 +666,8 @@ mod tests {
                             Scan::new(&pr, grid.layout(), &sensor, sincos(sensor.theta), &bands);
                         let along_x = scan.run.stride == 1;
                         let mut want = 0;
-                        for iy in 0..40i64 {
-                            for ix in 0..48i64 {
+                        for iy in 0..40i32 {
+                            for ix in 0..48i32 {
                                 let (line, run) = if along_x { (iy, ix) } else { (ix, iy) };
                                 let l = scan.value(scan.at(line, run));
                                 let changed =
@@ -695,8 +731,8 @@ mod tests {
             let (scan, _, _) = Scan::new(&pr, grid.layout(), &sensor, sincos(sensor.theta), &bands);
             let along_x = scan.run.stride == 1;
             let mut want = 0;
-            for iy in 0..H as i64 {
-                for ix in 0..W as i64 {
+            for iy in 0..H as i32 {
+                for ix in 0..W as i32 {
                     let (line, run) = if along_x { (iy, ix) } else { (ix, iy) };
                     let l = scan.value(scan.at(line, run));
                     let changed = grid.view().cells()[iy as usize * W + ix as usize] != 0.5;
