@@ -181,11 +181,7 @@ impl RayGrid {
         }
         let echo = reading < fov.max_range();
         let length = if echo { reading } else { fov.max_range() };
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.fill(0);
-            self.generation = 1;
-        }
+        self.next_generation();
         let cs = self.cell_size;
         let start = (
             (sensor.x - self.origin.0) / cs,
@@ -207,6 +203,59 @@ impl RayGrid {
         Self::fan(sensor, angle, length, cs, start, |ray| {
             touched += self.walk(start, ray.end, !echo, miss);
         });
+        touched
+    }
+
+    /// A new reading: a generation number no stamp holds yet.
+    #[inline(always)]
+    fn next_generation(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+    }
+
+    /// A laser scan cast **one ray per beam** (the usual ray-casting mapper
+    /// for a laser: a beam is a line, not a cone). Beam `k` points along
+    /// `sensor.theta + start + k · increment`, its direction stepped by one
+    /// rotation per beam (no `sin_cos` per beam, as the fan). `None` beams
+    /// are skipped; a range below `fov.min_range()` is ignored; a range at
+    /// or above `fov.max_range()` is a free ray to the maximum range with no
+    /// hit; otherwise the end cell gets the hit and the cells before it the
+    /// miss. Each beam is its own reading (a cell two beams cross is updated
+    /// twice, as `cpm`'s `update_scan` does with overlapping cones). Returns
+    /// the cells updated.
+    pub fn insert_scan(
+        &mut self,
+        fov: &FieldOfView,
+        sensor: Pose,
+        start: f32,
+        increment: f32,
+        readings: &[Option<f32>],
+    ) -> usize {
+        let cs = self.cell_size;
+        let origin = (
+            (sensor.x - self.origin.0) / cs,
+            (sensor.y - self.origin.1) / cs,
+        );
+        let (mut s, mut c) = (sensor.theta + start).sin_cos();
+        let (ss, cc) = increment.sin_cos();
+        let (hit, miss) = (self.hit, self.miss);
+        let mut touched = 0;
+        for &reading in readings {
+            if let Some(r) = reading.filter(|&r| r >= fov.min_range()) {
+                let echo = r < fov.max_range();
+                let len = if echo { r } else { fov.max_range() } / cs;
+                let end = (origin.0 + len * c, origin.1 + len * s);
+                self.next_generation();
+                if let Some(idx) = self.index(end.0, end.1).filter(|_| echo) {
+                    touched += self.touch(idx, hit);
+                }
+                touched += self.walk(origin, end, !echo, miss);
+            }
+            (s, c) = (s * cc + c * ss, c * cc - s * ss);
+        }
         touched
     }
 

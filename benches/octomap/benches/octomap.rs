@@ -52,11 +52,11 @@ fn reading(c: &mut Criterion) {
                 let pose = sensor_pose(name, cs, deg);
                 for (kind, r) in readings(&fov, echo) {
                     let param = format!("{}_{deg}deg", cm(cs));
-                    let u = grid.update(&p, pose, r).expect("update");
+                    let u = grid.update(&*p, pose, r).expect("update");
                     g.throughput(Throughput::Elements(u.updated as u64));
                     g.bench_function(
                         BenchmarkId::new(format!("{name}_{kind}_cpm"), &param),
-                        |b| b.iter(|| grid.update(&p, black_box(pose), black_box(r))),
+                        |b| b.iter(|| grid.update(&*p, black_box(pose), black_box(r))),
                     );
                     let points = fan_points(&fov, pose, r, cs);
                     let origin = (pose.x, pose.y);
