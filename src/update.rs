@@ -431,6 +431,54 @@ impl<'p> Scan<'p> {
         self.bands.occupancy(u, v, &self.table)
     }
 
+    /// How many of the `n` cells of a run from coordinates `start` the
+    /// reading would change (the off-map parts of a line): the loop of
+    /// [`Scan::fuse_run`] without the fusion, about a third of its work
+    /// per cell.
+    /// [`Scan::count_run`] over the cells of `lo..=hi` outside `a..=b`.
+    #[inline(always)]
+    fn count_off_map(&self, line: i32, (lo, hi): (i32, i32), (a, b): (i32, i32)) -> usize {
+        let mut count = 0;
+        let before = a.min(hi + 1) - lo;
+        if before > 0 {
+            count += self.count_run(self.at(line, lo), before);
+        }
+        let from = (b + 1).max(lo);
+        if from <= hi {
+            count += self.count_run(self.at(line, from), hi - from + 1);
+        }
+        count
+    }
+
+    #[inline(always)]
+    fn count_run(&self, start: (i32, i32), n: i32) -> usize {
+        let t = self.table;
+        let (du, dv) = self.run.step;
+        let (mut bu, mut bv) = t.biased(start);
+        let (u0, v0) = (i64::from(start.0), i64::from(start.1));
+        let mut d2 = u0 * u0 + v0 * v0;
+        let mut e = 2 * (u0 * i64::from(du) + v0 * i64::from(dv)) + self.step2;
+        let e2 = 2 * self.step2;
+        let (free, occupied) = (self.bands.free, self.bands.occupied);
+        let mut count = 0;
+        for _ in 0..n {
+            let o0 = t.lookup_biased(bu, bv);
+            let q = if d2 <= free {
+                max_nonnegative(o0, t.free_floor)
+            } else if d2 < occupied {
+                1.0 - max_nonnegative(o0, t.occupied_floor)
+            } else {
+                0.5
+            };
+            count += usize::from(carries_evidence(q));
+            bu = bu.wrapping_add(du);
+            bv = bv.wrapping_add(dv);
+            d2 = d2.wrapping_add(e);
+            e = e.wrapping_add(e2);
+        }
+        count
+    }
+
     /// Fuse a run of cells, the first at coordinates `start`; returns how
     /// many changed evidence.
     ///
@@ -528,11 +576,9 @@ pub(crate) fn apply_rotated<C: Cell>(
         } else {
             (hi + 1, hi)
         };
-        // Off-map parts of the line (rare): count only.
+        // Off-map parts of the line: counted, not fused.
         if lo < a || hi > b {
-            for run in (lo..a.min(hi + 1)).chain((b + 1).max(lo)..=hi) {
-                update.off_map += usize::from(scan.value(scan.at(line, run)) != 0.5);
-            }
+            update.off_map += scan.count_off_map(line, (lo, hi), (a, b));
         }
         if a > b {
             continue;
