@@ -313,7 +313,9 @@ impl FixedBands {
     /// Eq. 2 and 3 for the cell at fixed-point sensor-frame coordinates
     /// `(u, v)`: `Dc² = u² + v²` exactly in `i64` (coordinates are below
     /// 2^29), its `Occup0` from `table`. Returns the reading's occupancy `q`.
-    #[inline(always)]
+    /// The per-cell reference the update loop (which tracks `Dc²` by
+    /// differences) is tested against.
+    #[cfg(test)]
     pub(crate) fn occupancy(&self, u: i32, v: i32, table: &crate::pattern::Table<'_>) -> f32 {
         let d2 = i64::from(u) * i64::from(u) + i64::from(v) * i64::from(v);
         let o0 = table.lookup(u, v);

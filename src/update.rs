@@ -425,8 +425,9 @@ impl<'p> Scan<'p> {
     }
 
     /// Eq. 2 and 3 for the cell at `(u, v)`: the reading's occupancy `q`
-    /// (0.5 where the reading says nothing).
-    #[inline(always)]
+    /// (0.5 where the reading says nothing), computed directly: the
+    /// reference of the tests.
+    #[cfg(test)]
     fn value(&self, (u, v): (i32, i32)) -> f32 {
         self.bands.occupancy(u, v, &self.table)
     }
