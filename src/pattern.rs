@@ -460,14 +460,17 @@ impl Table<'_> {
     /// adds the biases once, not per cell.
     #[inline(always)]
     pub(crate) fn lookup_biased(&self, bu: i32, bv: i32) -> f32 {
-        let i = bu >> self.frac;
-        let j = (bv >> self.frac).wrapping_sub(self.rows);
-        if (i as u32) < self.cols && j.unsigned_abs() < self.rows as u32 {
-            let idx = j.unsigned_abs() as usize * self.cols as usize + i as usize;
-            self.values.get(idx).copied().unwrap_or(0.5)
+        let i = (bu >> self.frac) as u32;
+        let j = (bv >> self.frac).wrapping_sub(self.rows).unsigned_abs();
+        // Both range tests in one branch-free condition; outside, an index
+        // past the end, which the slice's own check turns into 0.5.
+        let inside = (i < self.cols) & (j < self.rows as u32);
+        let idx = if inside {
+            j as usize * self.cols as usize + i as usize
         } else {
-            0.5
-        }
+            usize::MAX
+        };
+        self.values.get(idx).copied().unwrap_or(0.5)
     }
 
     /// The pattern's `Occup0` at sensor-frame point `(u, v)` (fixed
