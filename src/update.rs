@@ -146,7 +146,8 @@ impl HalfPlane {
 
     /// Narrow the run interval `[lo, hi]` of `dx` on the line at offset `dy`.
     /// Returns `false` if the line misses the half-plane altogether.
-    #[inline(always)]
+    /// (The tests' reference for [`Cut`].)
+    #[cfg(test)]
     fn cut(&self, dy: f32, lo: &mut f32, hi: &mut f32) -> bool {
         // nx·dx >= rhs
         let rhs = -(self.ny * dy + self.off);
@@ -158,6 +159,55 @@ impl HalfPlane {
             return false;
         }
         true
+    }
+}
+
+/// Which bound a half-plane puts on a line's run.
+#[derive(Debug, Clone, Copy)]
+enum Side {
+    /// The run starts at `c0 + line·c1` or later.
+    Lower,
+    /// The run ends at `c0 + line·c1` or earlier.
+    Upper,
+    /// The half-plane is parallel to the runs: the whole line is in it if
+    /// `c0 + line·c1 >= 0`, else none of it.
+    Whole,
+}
+
+/// A [`HalfPlane`] as a bound on the runs, in run cells and linear in the
+/// line number: two float operations per line instead of cutting the run
+/// in metres and converting.
+#[derive(Debug, Clone, Copy)]
+struct Cut {
+    side: Side,
+    c0: f32,
+    c1: f32,
+}
+
+impl Cut {
+    /// The cut of `plane` for lines at offset `d0 + line·cs` from the sensor
+    /// and a sensor at run cell `centre`.
+    fn new(plane: &HalfPlane, d0: f32, centre: f32, cs: f32, inv_cs: f32) -> Self {
+        if plane.nx == 0.0 {
+            // ny·d + off >= 0.
+            return Cut {
+                side: Side::Whole,
+                c0: plane.ny * d0 + plane.off,
+                c1: plane.ny * cs,
+            };
+        }
+        // nx·dx >= −(ny·d + off): dx bounded by −(ny·d + off)/nx, which is
+        // a lower bound for nx > 0 and an upper one for nx < 0.
+        let k = plane.inv_nx * inv_cs;
+        Cut {
+            side: if plane.nx > 0.0 {
+                Side::Lower
+            } else {
+                Side::Upper
+            },
+            c0: centre - k * (plane.ny * d0 + plane.off),
+            c1: -k * plane.ny * cs,
+        }
     }
 }
 
@@ -275,8 +325,14 @@ struct Scan<'p> {
     cs: f32,
     inv_cs: f32,
     radius2: f32,
-    /// The three half-planes, with their coefficients in (run, line) order.
-    planes: [HalfPlane; 3],
+    /// The line's offset from the sensor is `d0 + line·Cs` (metres), and
+    /// the sensor's position along the runs is run cell `centre` (a
+    /// fraction; cell centres are whole numbers).
+    d0: f32,
+    centre: f32,
+    /// The three half-planes as bounds on the run, in run cells, linear in
+    /// the line number.
+    cuts: [Cut; 3],
     slack: i32,
     run: Axis,
     line: Axis,
@@ -360,6 +416,10 @@ impl<'p> Scan<'p> {
             -slack - 1,
             line.len + slack,
         );
+        let inv_cs = 1.0 / cs;
+        let d0 = line.origin + 0.5 * cs - line.sensor;
+        let centre = (run.sensor - run.origin) * inv_cs - 0.5;
+        let cuts = planes.map(|p| Cut::new(&p, d0, centre, cs, inv_cs));
         let step2 = i64::from(run.step.0) * i64::from(run.step.0)
             + i64::from(run.step.1) * i64::from(run.step.1);
         let scan = Scan {
@@ -367,9 +427,11 @@ impl<'p> Scan<'p> {
             table,
             bands: bands.fixed(table.scale),
             cs,
-            inv_cs: 1.0 / cs,
+            inv_cs,
             radius2: radius * radius,
-            planes,
+            d0,
+            centre,
+            cuts,
             slack,
             run,
             line,
@@ -385,20 +447,32 @@ impl<'p> Scan<'p> {
     /// clamped to `slack` cells around the map.
     #[inline(always)]
     fn run_range(&self, line: i32) -> Option<(i32, i32)> {
-        let d = self.line.origin + (line as f32 + 0.5) * self.cs - self.line.sensor;
+        let lf = line as f32;
+        let d = self.d0 + lf * self.cs;
         let chord2 = self.radius2 - d * d;
         if chord2 <= 0.0 {
             return None;
         }
-        let chord = libm::sqrtf(chord2);
-        let (mut lo, mut hi) = (-chord, chord);
-        if !self.planes.iter().all(|p| p.cut(d, &mut lo, &mut hi)) || lo > hi {
+        let half = libm::sqrtf(chord2) * self.inv_cs;
+        let (mut lo, mut hi) = (self.centre - half, self.centre + half);
+        for cut in &self.cuts {
+            let b = cut.c0 + lf * cut.c1;
+            match cut.side {
+                Side::Lower => lo = fmax(lo, b),
+                Side::Upper => hi = fmin(hi, b),
+                Side::Whole => {
+                    if b < 0.0 {
+                        return None;
+                    }
+                }
+            }
+        }
+        if lo > hi {
             return None;
         }
-        let run = &self.run;
-        let to_cell = |o: f32| (run.sensor + o - run.origin) * self.inv_cs - 0.5;
-        let first = ceil_index(to_cell(lo), -self.slack, run.len + self.slack + 1);
-        let last = floor_index(to_cell(hi), -self.slack - 1, run.len + self.slack);
+        let len = self.run.len;
+        let first = ceil_index(lo, -self.slack, len + self.slack + 1);
+        let last = floor_index(hi, -self.slack - 1, len + self.slack);
         (first <= last).then_some((first, last))
     }
 
