@@ -2,10 +2,12 @@
 //! mapped by the paper's model, by a grid of settings and by the
 //! ray-casting baseline (built in the same run), scored against the
 //! published pictures (occupied-cell F1, one placement per log for all its
-//! maps) and by the share of walls kept; then the time per scan.
+//! maps) and by the share of walls kept; the ray-caster with other
+//! increments than the baseline's, to show how much those matter; then the
+//! time per scan.
 //!
 //! ```sh
-//! cargo run --release -p cpm-tools --example realdata -- --pictures docs
+//! cargo run --release -p cpm-tools --example realdata -- --pictures docs --all
 //! ```
 //!
 //! Run from the repository's root, with `../shared/data/carmen/` beside the
@@ -41,42 +43,93 @@ struct Args {
 
 const LOGS: [&str; 2] = ["aces", "csail"];
 
-/// The grid of the search.
+/// The grid of the search: every setting with the paper's pattern (`K =
+/// 1`), and the oversampled pattern (`K = 2`) with the best no-return
+/// policy and clamp of that grid, over floors around the best.
 fn grid(cell: f32, range: f32) -> Vec<Settings> {
     let mut out = Vec::new();
+    let setting = |no_return, free_floor, occupied_floor, clamp, oversample| Settings {
+        cell_size: cell,
+        max_range: range,
+        no_return,
+        free_floor,
+        occupied_floor,
+        certainty_floor: None,
+        clamp,
+        oversample,
+    };
     for no_return in [NoEcho::FreeToRange, NoEcho::FreeUpTo(5.0), NoEcho::Ignore] {
-        for free_floor in [0.0, 0.3, 0.4, 0.45] {
-            for occupied_floor in [0.0, 0.1, 0.3] {
+        for free_floor in [0.0, 0.3, 0.4, 0.45, 0.48] {
+            for occupied_floor in [0.0, 0.1, 0.3, 0.36] {
                 for clamp in [Clamp::PAPER, Clamp::new(0.01, 0.99).unwrap_or(Clamp::PAPER)] {
-                    out.push(Settings {
-                        cell_size: cell,
-                        max_range: range,
-                        no_return,
-                        free_floor,
-                        occupied_floor,
-                        certainty_floor: None,
-                        clamp,
-                    });
+                    out.push(setting(no_return, free_floor, occupied_floor, clamp, 1));
                 }
             }
+        }
+    }
+    for free_floor in [0.45, 0.47, 0.48, 0.49] {
+        for occupied_floor in [0.1, 0.3, 0.34, 0.36, 0.38] {
+            out.push(setting(
+                NoEcho::Ignore,
+                free_floor,
+                occupied_floor,
+                Clamp::PAPER,
+                2,
+            ));
         }
     }
     out
 }
 
+/// The ray-caster with other log-odds increments `(free, occupied)`, to
+/// show how much the baseline's textbook constants matter: a lone echo
+/// below `map_server`'s 0.65 (+0.6), and `cpm`'s recommended increments
+/// per reading (0.48 and 0.64 as log-odds). Not the baseline.
+const RAY_VARIANTS: [(f32, f32); 3] = [(-0.4, 0.6), (-0.2, 0.6), (-0.080, 0.575)];
+
 fn replay(log: &Path, settings: Settings, baseline: bool) -> Report {
-    let options = Options {
-        settings,
-        baseline,
-        ..Options::default()
-    };
-    match replay::run(log, &options, &mut |_, _| {}) {
+    replay_with(
+        log,
+        &Options {
+            settings,
+            baseline,
+            ..Options::default()
+        },
+    )
+}
+
+fn replay_with(log: &Path, options: &Options) -> Report {
+    match replay::run(log, options, &mut |_, _| {}) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("realdata: {}: {e}", log.display());
             std::process::exit(1);
         }
     }
+}
+
+/// The setting recommended before the current one, kept to show why it
+/// lost to the baseline.
+const PREVIOUS: Settings = Settings {
+    no_return: NoEcho::Ignore,
+    free_floor: 0.45,
+    occupied_floor: 0.1,
+    oversample: 1,
+    ..Settings::recommended_laser()
+};
+
+/// Cells `map_server` reads as free (`p` below 0.196).
+fn free_cells(map: &dyn Occupancy) -> usize {
+    let mut n = 0;
+    for iy in 0..map.height() {
+        for ix in 0..map.width() {
+            n += usize::from(
+                map.probability(ix, iy)
+                    .is_some_and(|p| Class::of_probability(p) == Class::Free),
+            );
+        }
+    }
+    n
 }
 
 fn f1<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit) -> f64 {
@@ -168,6 +221,9 @@ fn main() {
     let mut rows: Vec<Row> = Vec::new();
     let mut baselines: Vec<(usize, f32, f32, f64, f64, f64)> = Vec::new();
     let mut timing: Vec<String> = Vec::new();
+    let mut scores: Vec<String> = Vec::new();
+    // (log, cell, range, variant, F1) of the ray-caster variants.
+    let mut variants: Vec<(usize, f32, f32, usize, f64)> = Vec::new();
     for (li, name) in LOGS.iter().enumerate() {
         let log = args.data.join(format!("{name}-corrected.log.gz"));
         let reference = match Reference::open(&args.data.join(format!("{name}-corrected.png"))) {
@@ -216,6 +272,28 @@ fn main() {
                 };
                 let bw = r.baseline_walls.map(|w| w.share()).unwrap_or(0.0);
                 let scans = r.scans.max(1) as f64;
+                // Precision, recall, occupied pixels and free cells of the
+                // previous recommendation, the recommended setting and the
+                // baseline.
+                let mut previous = PREVIOUS;
+                previous.cell_size = cell;
+                previous.max_range = range;
+                let pr = replay(&log, previous, false);
+                if let (Ok(v), Ok(pv)) = (r.map.view(), pr.map.view()) {
+                    let maps: [(&str, &dyn Occupancy); 3] =
+                        [("previous", &pv), ("recommended", &v), ("baseline", base)];
+                    for (label, m) in maps {
+                        let sc = eval::score(&reference, m, &fit);
+                        scores.push(format!(
+                            "| {name} | {cell} | {range} | {label} | {:.3} | {:.3} | {:.3} | {} | {} |",
+                            sc.f1,
+                            sc.precision,
+                            sc.recall,
+                            sc.map_pixels,
+                            free_cells(m)
+                        ));
+                    }
+                }
                 baselines.push((
                     li,
                     cell,
@@ -246,6 +324,20 @@ fn main() {
                     let pr = replay(&log, paper, false);
                     if let Ok(v) = pr.map.view() {
                         picture(&v, &fit, &reference, &p("paper"));
+                    }
+                }
+                for (vi, &log_odds) in RAY_VARIANTS.iter().enumerate() {
+                    let r = replay_with(
+                        &log,
+                        &Options {
+                            settings: rec,
+                            baseline: true,
+                            baseline_log_odds: log_odds,
+                            ..Options::default()
+                        },
+                    );
+                    if let Some(b) = r.baseline.as_ref() {
+                        variants.push((li, cell, range, vi, f1(&reference, b, &fit)));
                     }
                 }
                 let mut settings = grid(cell, range);
@@ -351,6 +443,46 @@ fn main() {
         {
             println!("| {} |{} {:+.3} |", k.label(), show(k), worst);
         }
+    }
+    println!(
+        "\n## Precision and recall: the previous recommendation ({}), the recommended setting, the baseline\n",
+        PREVIOUS.label()
+    );
+    println!(
+        "| log | cell (m) | range (m) | map | F1 | precision | recall | occupied pixels | free cells |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for row in &scores {
+        println!("{row}");
+    }
+    println!(
+        "\n## The ray-caster with other increments (not the baseline), F1 and change from the baseline\n"
+    );
+    let mut header = String::from("| free, occupied log-odds |");
+    for name in LOGS {
+        for &cell in &args.cells {
+            for &range in &args.ranges {
+                header += &format!(" {name} {cell} m, {range} m |");
+            }
+        }
+    }
+    println!("{header}");
+    println!("{}", "|---".repeat(header.matches('|').count() - 1) + "|");
+    for (vi, (lf, lo)) in RAY_VARIANTS.iter().enumerate() {
+        let mut row = format!("| {lf}, {lo} |");
+        for (li, _) in LOGS.iter().enumerate() {
+            for &cell in &args.cells {
+                for &range in &args.ranges {
+                    if let Some(v) = variants
+                        .iter()
+                        .find(|v| v.0 == li && v.1 == cell && v.2 == range && v.3 == vi)
+                    {
+                        row += &format!(" {:.3} ({:+.3}) |", v.4, v.4 - base(li, cell, range).0);
+                    }
+                }
+            }
+        }
+        println!("{row}");
     }
     println!("\npaper model: {}", Settings::paper().label());
     println!(

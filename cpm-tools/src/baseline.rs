@@ -25,19 +25,43 @@ pub struct RayMap {
     height: usize,
     geometry: Geometry,
     log_odds: Vec<f32>,
+    free: f32,
+    occupied: f32,
 }
 
 impl RayMap {
     /// An unknown map (all log-odds 0); `None` for a zero or overflowing
     /// size.
     pub fn new(width: usize, height: usize, geometry: Geometry) -> Option<Self> {
+        Self::with_log_odds(width, height, geometry, L_FREE, L_OCC)
+    }
+
+    /// The same mapper with other increments: `free` added to each crossed
+    /// cell, `occupied` to the echo's cell (still clamped to ±[`L_MAX`]).
+    /// Not the baseline: for measuring how the baseline's constants matter
+    /// (`docs/REALDATA.md`). `None` as [`RayMap::new`], or for a non-finite
+    /// increment.
+    pub fn with_log_odds(
+        width: usize,
+        height: usize,
+        geometry: Geometry,
+        free: f32,
+        occupied: f32,
+    ) -> Option<Self> {
         let len = width.checked_mul(height).filter(|&n| n > 0)?;
-        Some(RayMap {
+        (free.is_finite() && occupied.is_finite()).then(|| RayMap {
             width,
             height,
             geometry,
             log_odds: vec![0.0; len],
+            free,
+            occupied,
         })
+    }
+
+    /// The increments `(free, occupied)` this map adds.
+    pub fn log_odds(&self) -> (f32, f32) {
+        (self.free, self.occupied)
     }
 
     fn cell(&self, x: f32, y: f32) -> (i64, i64) {
@@ -91,7 +115,7 @@ impl RayMap {
             if x == ex && y == ey {
                 break;
             }
-            self.add(x, y, L_FREE);
+            self.add(x, y, self.free);
             let e2 = 2 * err;
             if e2 >= dy {
                 err += dy;
@@ -102,7 +126,7 @@ impl RayMap {
                 y += sy;
             }
         }
-        self.add(ex, ey, if echo { L_OCC } else { L_FREE });
+        self.add(ex, ey, if echo { self.occupied } else { self.free });
     }
 }
 
@@ -143,5 +167,16 @@ mod tests {
         m.update(Pose::new(0.05, 0.05, 0.785), 100.0, false);
         assert!(m.probability(20, 20).unwrap() < 0.5);
         m.update(Pose::new(0.05, 0.05, 0.0), f32::NAN, true);
+        assert_eq!(m.log_odds(), (L_FREE, L_OCC));
+        // Other increments: one echo at +0.6 stays below map_server's 0.65.
+        let mut w = RayMap::with_log_odds(40, 40, Geometry::new(0.1, 0.0, 0.0).unwrap(), -0.2, 0.6)
+            .unwrap();
+        w.update(Pose::new(0.55, 0.55, 0.0), 2.0, true);
+        let p = w.probability(25, 5).unwrap();
+        assert!(p > 0.64 && p < 0.65, "{p}");
+        assert!(
+            RayMap::with_log_odds(4, 4, Geometry::new(0.1, 0.0, 0.0).unwrap(), f32::NAN, 1.0)
+                .is_none()
+        );
     }
 }

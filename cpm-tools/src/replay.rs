@@ -46,16 +46,17 @@
 //!
 //! | log, cell | paper model F1 / walls | recommended F1 / walls | baseline F1 / walls |
 //! |---|---|---|---|
-//! | ACES, 10 cm | 0.749 / 0.422 | 0.826 / 0.812 | 0.833 / 0.827 |
-//! | ACES, 5 cm | 0.766 / 0.340 | 0.819 / 0.768 | 0.822 / 0.756 |
-//! | CSAIL, 10 cm | 0.631 / 0.367 | 0.973 / 0.844 | 0.978 / 0.816 |
-//! | CSAIL, 5 cm | 0.767 / 0.282 | 0.970 / 0.836 | 0.977 / 0.772 |
+//! | ACES, 10 cm | 0.749 / 0.422 | 0.849 / 0.875 | 0.833 / 0.827 |
+//! | ACES, 5 cm | 0.766 / 0.340 | 0.841 / 0.831 | 0.822 / 0.756 |
+//! | CSAIL, 10 cm | 0.631 / 0.367 | 0.981 / 0.889 | 0.978 / 0.816 |
+//! | CSAIL, 5 cm | 0.767 / 0.282 | 0.982 / 0.878 | 0.977 / 0.772 |
 //!
-//! The recommended setting ([`Settings::recommended_laser`]) is the best of
-//! the grid on both logs but stays 0.003–0.008 below the ray-casting
-//! baseline's F1 (thicker walls where a cone meets a wall obliquely); it
-//! keeps more of its walls on three of the four. `update_scan` costs
-//! 0.3–0.9 ms per scan; a whole log replays in 0.15–0.25 s at 10 cm.
+//! The recommended setting ([`Settings::recommended_laser`]) beats the
+//! ray-casting baseline's F1 on both logs at both cell sizes (by
+//! 0.003–0.019), mostly by precision: one echo alone does not make a cell
+//! occupied, so most lone returns are not drawn. It keeps more of its walls on
+//! all four. `update_scan` costs 0.2–0.9 ms per scan; a whole log replays
+//! in 0.1–0.25 s at 10 cm.
 
 use std::fmt;
 use std::io::BufRead;
@@ -92,6 +93,10 @@ pub struct Settings {
     pub certainty_floor: Option<f32>,
     /// The map's bounds.
     pub clamp: Clamp,
+    /// The pattern's oversampling factor `K` ([`PatternSpec::oversample`]:
+    /// 1 is the paper's SOP, a larger `K` places the cone more exactly at
+    /// `K²` times the table's memory).
+    pub oversample: u32,
 }
 
 impl Settings {
@@ -106,16 +111,27 @@ impl Settings {
             occupied_floor: 0.0,
             certainty_floor: None,
             clamp: Clamp::PAPER,
+            oversample: 1,
         }
     }
 
-    /// The setting recommended for a 2-D laser, chosen by a grid search on
-    /// the two shared CARMEN logs (`docs/REALDATA.md`): a "no return" is
-    /// ignored (glass, black or distant surfaces), a free reading puts a
-    /// cell at no less than 0.45 (a beam that grazes a wall must not erase
-    /// it: about 20 free readings undo one echo), an occupied reading at no
-    /// more than 0.9 (one stray echo does not make a certain wall), the
-    /// paper's clamp; 0.1 m cells, 30 m.
+    /// The setting recommended for a 2-D laser, chosen on the two shared
+    /// CARMEN logs (`docs/REALDATA.md`): a "no return" is ignored (glass,
+    /// black or distant surfaces); an occupied reading puts a cell at no
+    /// more than 0.64 and a free one at no less than 0.48 (occupied floor
+    /// 0.36, free floor 0.48); the paper's clamp; a pattern oversampled
+    /// twice (`K = 2`); 0.1 m cells, 30 m.
+    ///
+    /// What the floors mean at `map_server`'s occupied threshold of 0.65:
+    /// **one echo alone does not make a wall** (0.64), two do (0.76), and
+    /// about seven free readings undo one echo (log-odds −0.080 per free
+    /// reading against +0.575 per echo). A lone return (furniture glimpsed
+    /// through a door, a far stray echo) is no longer drawn, let alone a
+    /// cone wide, while a wall is seen many times. Most of the gain over
+    /// the ray-casting baseline comes from this rule, which a ray-caster
+    /// could adopt too (`docs/REALDATA.md`, caveats). `K = 2` places the
+    /// narrow cone of a laser beam more exactly on the cells (with `K = 1`
+    /// CSAIL at 5 cm loses recall).
     ///
     /// # Examples
     /// ```
@@ -123,7 +139,8 @@ impl Settings {
     /// use cpm_tools::replay::Settings;
     /// let s = Settings::recommended_laser();
     /// assert_eq!(s.no_return, NoEcho::Ignore);
-    /// assert_eq!((s.free_floor, s.occupied_floor), (0.45, 0.1));
+    /// assert_eq!((s.free_floor, s.occupied_floor), (0.48, 0.36));
+    /// assert_eq!(s.oversample, 2);
     /// assert_eq!(Settings::default(), s);
     /// assert_eq!(Settings::paper().no_return, NoEcho::FreeToRange);
     /// ```
@@ -132,14 +149,16 @@ impl Settings {
             cell_size: 0.1,
             max_range: 30.0,
             no_return: NoEcho::Ignore,
-            free_floor: 0.45,
-            occupied_floor: 0.1,
+            free_floor: 0.48,
+            occupied_floor: 0.36,
             certainty_floor: None,
             clamp: Clamp::PAPER,
+            oversample: 2,
         }
     }
 
-    /// A short description: `no-return=ignore free=0.4 occupied=0 clamp=paper`.
+    /// A short description: `no-return=ignore free=0.4 occupied=0 clamp=paper`
+    /// (and ` k=2` for an oversampled pattern).
     pub fn label(&self) -> String {
         let nr = match self.no_return {
             NoEcho::FreeToRange => "free".to_string(),
@@ -157,6 +176,9 @@ impl Settings {
         );
         if let Some(c) = self.certainty_floor {
             s += &format!(" certainty={c}");
+        }
+        if self.oversample != 1 {
+            s += &format!(" k={}", self.oversample);
         }
         s
     }
@@ -185,6 +207,11 @@ pub struct Options {
     pub carmen: carmen::Options,
     /// Also build the [`crate::baseline`] ray-casting map.
     pub baseline: bool,
+    /// The baseline's log-odds increments `(free, occupied)`: the
+    /// textbook [`crate::baseline::L_FREE`] and [`crate::baseline::L_OCC`]
+    /// by default; other values only to measure how much they matter
+    /// ([`RayMap::with_log_odds`]).
+    pub baseline_log_odds: (f32, f32),
 }
 
 impl Default for Options {
@@ -197,6 +224,7 @@ impl Default for Options {
             margin: 1.0,
             carmen: carmen::Options::default(),
             baseline: false,
+            baseline_log_odds: (crate::baseline::L_FREE, crate::baseline::L_OCC),
         }
     }
 }
@@ -636,7 +664,7 @@ pub fn run_with_cells<C: Cell>(
     let range = fov.max_range();
     // The pattern in a buffer of exactly the size its spec needs: no
     // capacity to guess for the log's range and beam width.
-    let spec = PatternSpec::new(fov, settings.cell_size, 1);
+    let spec = PatternSpec::new(fov, settings.cell_size, settings.oversample);
     let mut values = vec![0.0f32; spec.capacity().min(MAX_PATTERN_ENTRIES)];
     PatternSlice::build(&spec, &mut values).map_err(ReplayError::Setup)?;
     if let Some(floor) = settings.certainty_floor {
@@ -655,7 +683,8 @@ pub fn run_with_cells<C: Cell>(
     let mut map: HeapGrid<C> =
         HeapGrid::with_clamp(w, h, geometry, settings.clamp).map_err(ReplayError::Setup)?;
     let mut baseline = if options.baseline {
-        RayMap::new(w, h, geometry)
+        let (free, occupied) = options.baseline_log_odds;
+        RayMap::with_log_odds(w, h, geometry, free, occupied)
     } else {
         None
     };

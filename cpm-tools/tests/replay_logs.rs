@@ -63,11 +63,12 @@ fn placement(name: &str) -> Fit {
 }
 
 /// The recommended setting's F1 may fall this far below the baseline's on
-/// the first 200 scans. Measured: ACES 0.762 vs 0.748 (+0.014), CSAIL
-/// 0.775 vs 0.780 (−0.005); the paper's model is far below (whole logs:
-/// −0.08 and −0.35).
+/// the first 200 scans (on whole logs it is above it, `docs/REALDATA.md`;
+/// on a short replay fewer walls have been seen twice). Measured: ACES
+/// 0.752 vs 0.748 (+0.004), CSAIL 0.774 vs 0.780 (−0.006); the paper's
+/// model is far below (whole logs: −0.08 and −0.35).
 const F1_MARGIN: f64 = 0.01;
-/// Walls kept must be at least this. Measured: ACES 0.855, CSAIL 0.858
+/// Walls kept must be at least this. Measured: ACES 0.899, CSAIL 0.893
 /// (the paper's model: 0.633, 0.524).
 const WALLS_KEPT: f64 = 0.80;
 
@@ -220,7 +221,7 @@ fn program_writes_the_map_files() {
     assert!(stdout.contains("walls kept cpm: "), "{stdout}");
     assert!(stdout.contains("0 bad beams skipped"), "{stdout}");
     assert!(
-        stdout.contains("settings: no-return=free free=0.45 occupied=0.1 clamp=paper"),
+        stdout.contains("settings: no-return=free free=0.48 occupied=0.36 clamp=paper k=2"),
         "{stdout}"
     );
     for f in ["map.png", "map.pgm", "map.yaml"] {
@@ -243,6 +244,8 @@ fn program_writes_the_map_files() {
         ["--no-return", "free-up-to=-1"],
         ["--clamp", "0.6,0.9"],
         ["--free-floor", "0.5"],
+        ["--oversample", "0"],
+        ["--oversample", "9"],
     ] {
         let run = std::process::Command::new(env!("CARGO_BIN_EXE_cpm-replay"))
             .arg(&path)

@@ -56,8 +56,8 @@ enum AnglesArg {
 /// .gz read transparently) into a cpm occupancy map.
 ///
 /// The sensor model defaults to the setting recommended for a 2-D laser
-/// (no return ignored, free floor 0.45, occupied floor 0.1, paper
-/// clamp, 0.1 m, 30 m); --paper
+/// (no return ignored, free floor 0.48, occupied floor 0.36, paper
+/// clamp, pattern oversampled twice, 0.1 m, 30 m); --paper
 /// starts from the paper's model instead (no return frees the cone, no
 /// floors). Each flag below overrides one value of that starting point.
 #[derive(Debug, Parser)]
@@ -81,11 +81,11 @@ struct Args {
     #[arg(long, value_parser = parse_no_return)]
     no_return: Option<NoEcho>,
     /// A free reading puts a cell at no less than this, in [0, 0.5)
-    /// [default: 0.45; --paper: 0].
+    /// [default: 0.48; --paper: 0].
     #[arg(long)]
     free_floor: Option<f32>,
     /// An occupied reading puts a cell at no more than 1 - this, in
-    /// [0, 0.5) [default: 0.1; --paper: 0].
+    /// [0, 0.5) [default: 0.36; --paper: 0].
     #[arg(long)]
     occupied_floor: Option<f32>,
     /// Raise every pattern entry's Occup0 to at least this (0 < F < 0.5)
@@ -96,6 +96,10 @@ struct Args {
     /// paper].
     #[arg(long, value_parser = parse_clamp)]
     clamp: Option<Clamp>,
+    /// The pattern's oversampling factor K, 1 to 8 (1: the paper's SOP)
+    /// [default: 2; --paper: 1].
+    #[arg(long)]
+    oversample: Option<u32>,
     /// Map only the first N scans.
     #[arg(long)]
     limit: Option<usize>,
@@ -140,6 +144,7 @@ impl Args {
         s.occupied_floor = self.occupied_floor.unwrap_or(s.occupied_floor);
         s.certainty_floor = self.certainty_floor.or(s.certainty_floor);
         s.clamp = self.clamp.unwrap_or(s.clamp);
+        s.oversample = self.oversample.unwrap_or(s.oversample);
         s
     }
 }
