@@ -655,10 +655,13 @@ impl<const N: usize> Pattern<N> {
     /// `1 − max(Occup0, occupied)`, so one free reading puts a cell at no less
     /// than `free` and one occupied reading at no more than `1 − occupied`.
     /// `0.0` is full trust (the paper's Eq. 3). Entries outside the cone stay
-    /// unknown. A laser's free evidence is weak where its beam grazes a wall
-    /// and its occupied evidence strong, so on real logs a free floor with
-    /// full occupied trust keeps walls that later free readings would erase
-    /// (see the README's table for the shared CARMEN logs).
+    /// unknown. A laser's free evidence is weak where its beam grazes a wall,
+    /// so on real logs a high free floor keeps walls that later free readings
+    /// would erase, and an occupied floor that leaves one echo just below
+    /// the map reader's occupied threshold keeps lone returns from clutter
+    /// out of the map until a second echo confirms them: `(0.48, 0.36)` with
+    /// map_server's 0.65 is the measured best on the shared CARMEN logs (see
+    /// the README's table).
     ///
     /// Cost: two `max` per visited cell; the pattern's table is unchanged
     /// (a later [`Pattern::build`] resets the floors). Composes with
