@@ -172,7 +172,8 @@ impl<'p, const N: usize> Rig<'p, N> {
         // One sincos per cycle: each sensor's heading is the robot's
         // composed with the mount's, stored when the mount was added.
         let (s, c) = sincos(robot.theta);
-        for (mount, reading) in self.mounts.iter().zip(interpreted) {
+        // By reference: moving the vector into the loop would copy it.
+        for (mount, &reading) in self.mounts.iter().zip(interpreted.iter()) {
             let sensor = robot.compose_with((s, c), mount.pose);
             let rotation = add_angles((s, c), mount.rotation);
             let u = apply_rotated(&mount.pattern, grid, &sensor, rotation, reading);
