@@ -525,42 +525,55 @@ impl<'p> Scan<'p> {
         count
     }
 
+    /// The run loop's state at its first cell, at coordinates `start`.
+    #[inline(always)]
+    fn walk(&self, start: (i32, i32)) -> Walk {
+        let (du, dv) = self.run.step;
+        let (u0, v0) = (i64::from(start.0), i64::from(start.1));
+        Walk {
+            at: self.table.biased(start),
+            // Dc² of the cell and its forward difference Dc²(m+1) − Dc²(m).
+            d2: u0 * u0 + v0 * v0,
+            e: 2 * (u0 * i64::from(du) + v0 * i64::from(dv)) + self.step2,
+        }
+    }
+
+    /// Eq. 2 and 3 (as `FixedBands::occupancy`) for the cell `w` is at, then
+    /// step `w` to the next cell of the run: the lattice entry by two shifts
+    /// and a multiply-add, the band test on `Dc²`, the trust floor, and
+    /// `Dc²` advanced by two `i64` adds (its first and second differences,
+    /// exactly the next cell's `u² + v²`).
+    #[inline(always)]
+    fn step(&self, w: &mut Walk) -> f32 {
+        let t = &self.table;
+        let o0 = t.lookup_biased(w.at.0, w.at.1);
+        let q = if w.d2 <= self.bands.free {
+            max_nonnegative(o0, t.free_floor)
+        } else if w.d2 < self.bands.occupied {
+            1.0 - max_nonnegative(o0, t.occupied_floor)
+        } else {
+            0.5
+        };
+        let (du, dv) = self.run.step;
+        w.at = (w.at.0.wrapping_add(du), w.at.1.wrapping_add(dv));
+        w.d2 = w.d2.wrapping_add(w.e);
+        w.e = w.e.wrapping_add(2 * self.step2);
+        q
+    }
+
+    /// How many of the `n` cells of a run from `start` the reading would
+    /// change.
     #[inline(always)]
     fn count_run(&self, start: (i32, i32), n: i32) -> usize {
-        let t = self.table;
-        let (du, dv) = self.run.step;
-        let (mut bu, mut bv) = t.biased(start);
-        let (u0, v0) = (i64::from(start.0), i64::from(start.1));
-        let mut d2 = u0 * u0 + v0 * v0;
-        let mut e = 2 * (u0 * i64::from(du) + v0 * i64::from(dv)) + self.step2;
-        let e2 = 2 * self.step2;
-        let (free, occupied) = (self.bands.free, self.bands.occupied);
-        let mut count = 0;
-        for _ in 0..n {
-            let o0 = t.lookup_biased(bu, bv);
-            let q = if d2 <= free {
-                max_nonnegative(o0, t.free_floor)
-            } else if d2 < occupied {
-                1.0 - max_nonnegative(o0, t.occupied_floor)
-            } else {
-                0.5
-            };
-            count += usize::from(carries_evidence(q));
-            bu = bu.wrapping_add(du);
-            bv = bv.wrapping_add(dv);
-            d2 = d2.wrapping_add(e);
-            e = e.wrapping_add(e2);
-        }
-        count
+        let mut w = self.walk(start);
+        (0..n)
+            .filter(|_| carries_evidence(self.step(&mut w)))
+            .count()
     }
 
     /// Fuse a run of cells, the first at coordinates `start`; returns how
-    /// many changed evidence.
-    ///
-    /// Per cell: the lattice entry by two shifts and a multiply-add, `Dc²`
-    /// by two `i64` adds (its first and second differences along the run,
-    /// exactly the `u² + v²` of the cell), the band test (Eq. 2), Eq. 3
-    /// with the trust floors, and Eq. 5 on the stored probability.
+    /// many changed evidence. Per cell, [`Scan::step`] and, for a cell with
+    /// evidence, Eq. 5 on the stored probability.
     #[inline(always)]
     fn fuse_run<'c, C: Cell + 'c>(
         &self,
@@ -568,38 +581,25 @@ impl<'p> Scan<'p> {
         start: (i32, i32),
         clamp: &Clamp,
     ) -> usize {
-        let t = self.table;
-        let (du, dv) = self.run.step;
-        let (mut bu, mut bv) = t.biased(start);
-        let (u0, v0) = (i64::from(start.0), i64::from(start.1));
-        // Dc² of the cell and its forward difference Dc²(m+1) − Dc²(m).
-        let mut d2 = u0 * u0 + v0 * v0;
-        let mut e = 2 * (u0 * i64::from(du) + v0 * i64::from(dv)) + self.step2;
-        let e2 = 2 * self.step2;
-        let (free, occupied) = (self.bands.free, self.bands.occupied);
-        let (free_floor, occupied_floor) = (t.free_floor, t.occupied_floor);
+        let mut w = self.walk(start);
         let mut updated = 0;
         for cell in cells {
-            let o0 = t.lookup_biased(bu, bv);
-            // Eq. 2 and 3, as `FixedBands::occupancy`.
-            let q = if d2 <= free {
-                max_nonnegative(o0, free_floor)
-            } else if d2 < occupied {
-                1.0 - max_nonnegative(o0, occupied_floor)
-            } else {
-                0.5
-            };
+            let q = self.step(&mut w);
             if carries_evidence(q) {
                 fuse_evidence(cell, q, clamp);
                 updated += 1;
             }
-            bu = bu.wrapping_add(du);
-            bv = bv.wrapping_add(dv);
-            d2 = d2.wrapping_add(e);
-            e = e.wrapping_add(e2);
         }
         updated
     }
+}
+
+/// The run loop's state: the cell's table coordinates (biased, see
+/// `Table::biased`), its `Dc²` and the difference to the next cell's.
+struct Walk {
+    at: (i32, i32),
+    d2: i64,
+    e: i64,
 }
 
 /// Apply a validated reading. Infallible; visits only cells near the cone.
