@@ -20,15 +20,29 @@
 //!
 //! Features: `map-32` / `map-128` choose the map side (64 otherwise; the
 //! Cortex-M0's and the sifive_e's 16 KiB of RAM need `map-32`); `baseline` leaves out every
-//! `cpm` call, to measure the library's flash by difference.
+//! `cpm` call, to measure the library's flash by difference; `footprint`
+//! builds instead the footprint firmware of `footprint.rs` (prebuilt
+//! pattern, two 64 × 64 maps of 1-byte cells, rig cycles, a merge: the
+//! crate's flash for update + rig + merge over `footprint,baseline`, and the
+//! stack of one rig cycle).
 
 #![no_std]
 // The baseline build leaves every `cpm` call out, and with them the script
 // it would run: what is unused there is used in every other build.
-#![cfg_attr(feature = "baseline", allow(dead_code, unused_imports))]
+// The footprint firmware runs only rig cycles and a merge, and leaves the
+// rest of the script and the instruction clock unused.
+#![cfg_attr(
+    any(feature = "baseline", feature = "footprint"),
+    allow(dead_code, unused_imports)
+)]
 #![no_main]
 
+#[cfg(feature = "footprint")]
+mod footprint;
 mod script;
+
+#[cfg(feature = "footprint")]
+use footprint::run;
 
 use core::cell::RefCell;
 #[cfg(target_arch = "arm")]
@@ -77,13 +91,13 @@ const PREBUILT: Option<&[f32]> = None;
 
 // Every static is all-zero bytes (an unplaced grid, an empty pattern, an
 // unborrowed RefCell), so each goes to .bss: RAM, no flash.
-#[cfg(not(feature = "baseline"))]
+#[cfg(not(any(feature = "baseline", feature = "footprint")))]
 static MAP: Mutex<RefCell<Map>> = Mutex::new(RefCell::new(Map::unplaced()));
-#[cfg(not(feature = "baseline"))]
+#[cfg(not(any(feature = "baseline", feature = "footprint")))]
 static TEAM: Mutex<RefCell<Map>> = Mutex::new(RefCell::new(Map::unplaced()));
-#[cfg(not(feature = "baseline"))]
+#[cfg(not(any(feature = "baseline", feature = "footprint")))]
 static WINDOW: Mutex<RefCell<Window>> = Mutex::new(RefCell::new(Window::unplaced()));
-#[cfg(not(feature = "baseline"))]
+#[cfg(not(any(feature = "baseline", feature = "footprint")))]
 static SOP: Mutex<RefCell<script::Sop>> = Mutex::new(RefCell::new(script::Sop::empty()));
 
 #[entry]
@@ -105,7 +119,7 @@ fn out(bytes: &[u8]) {
     }
 }
 
-#[cfg(not(feature = "baseline"))]
+#[cfg(not(any(feature = "baseline", feature = "footprint")))]
 fn run(cs: critical_section::CriticalSection<'_>) -> bool {
     let (Ok(mut sop), Ok(mut map), Ok(mut window), Ok(mut team)) = (
         SOP.borrow(cs).try_borrow_mut(),
@@ -249,7 +263,7 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
 }
 
 /// One rig cycle, not inlined so that its stack is its own frame and below.
-#[cfg(not(feature = "baseline"))]
+#[cfg(not(any(feature = "baseline", feature = "footprint")))]
 #[inline(never)]
 fn one_cycle(
     rig: &cpm::Rig<'_, 8>,
@@ -261,7 +275,7 @@ fn one_cycle(
 }
 
 /// One single-sensor reading, not inlined (as [`one_cycle`]).
-#[cfg(not(feature = "baseline"))]
+#[cfg(not(any(feature = "baseline", feature = "footprint")))]
 #[inline(never)]
 fn one_reading(sop: &script::Sop, map: &mut Window, sensor: cpm::Pose, reading: f32) -> bool {
     map.update(sop, sensor, reading).is_ok()
@@ -270,7 +284,7 @@ fn one_reading(sop: &script::Sop, map: &mut Window, sensor: cpm::Pose, reading: 
 /// The baseline: the same firmware with every `cpm` call left out (the
 /// clock, the stack painter and the printing stay), for the library's flash
 /// by difference.
-#[cfg(feature = "baseline")]
+#[cfg(all(feature = "baseline", not(feature = "footprint")))]
 fn run(_: critical_section::CriticalSection<'_>) -> bool {
     let Some(mut clock) = Clock::new() else {
         return false;
@@ -327,30 +341,55 @@ fn stack_pointer() -> usize {
     sp
 }
 
+/// The free stack below the caller's frame, painted with [`PAINT`] (inlined
+/// into the measuring function, whose stack pointer is the reference).
+struct Painted {
+    sp: usize,
+    bottom: usize,
+    top: usize,
+}
+
+impl Painted {
+    /// Paint the free stack below the current stack pointer.
+    #[inline(always)]
+    fn new() -> Self {
+        let sp = stack_pointer();
+        let bottom = (&raw const __sheap as usize).max(sp.saturating_sub(PAINT_MAX));
+        // Leave 64 bytes below the stack pointer alone.
+        let top = sp.saturating_sub(64) & !3;
+        let mut p = bottom;
+        while p < top {
+            // SAFETY: [bottom, top) is free stack below this frame, word-aligned.
+            unsafe { core::ptr::write_volatile(p as *mut u32, PAINT) };
+            p += 4;
+        }
+        Painted { sp, bottom, top }
+    }
+
+    /// The deepest overwritten byte, as bytes below the painting stack
+    /// pointer, and whether the painted area was used up.
+    #[inline(always)]
+    fn used(&self) -> (usize, bool) {
+        let mut low = self.bottom;
+        // SAFETY: the painted range, read back.
+        while low < self.top && unsafe { core::ptr::read_volatile(low as *const u32) } == PAINT {
+            low += 4;
+        }
+        (self.sp - low, low == self.bottom)
+    }
+}
+
 /// Run `f` with the free stack painted; return what it used.
 #[inline(never)]
 fn measure<R>(clock: &mut Clock, f: impl FnOnce(&mut Clock) -> R) -> (R, Usage) {
-    let sp = stack_pointer();
-    let bottom = (&raw const __sheap as usize).max(sp.saturating_sub(PAINT_MAX));
-    // Leave 64 bytes below the stack pointer alone.
-    let top = sp.saturating_sub(64) & !3;
-    let mut p = bottom;
-    while p < top {
-        // SAFETY: [bottom, top) is free stack below this frame, word-aligned.
-        unsafe { core::ptr::write_volatile(p as *mut u32, PAINT) };
-        p += 4;
-    }
+    let painted = Painted::new();
     let start = clock.now();
     let r = f(clock);
     let ticks = clock.since(start);
-    let mut low = bottom;
-    // SAFETY: the same range, read back.
-    while low < top && unsafe { core::ptr::read_volatile(low as *const u32) } == PAINT {
-        low += 4;
-    }
+    let (stack, overflow) = painted.used();
     let usage = Usage {
-        stack: sp - low,
-        overflow: low == bottom,
+        stack,
+        overflow,
         ticks,
     };
     (r, usage)

@@ -73,8 +73,9 @@ pub struct Summary {
     pub merge_errors: usize,
 }
 
-/// The map's lower-left corner for a `side × side` map centred on the room.
-fn origin(side: usize) -> f32 {
+/// The map's lower-left corner for a `side × side` map centred on the room
+/// (a constant expression, for `cpm::geometry!`).
+pub const fn origin(side: usize) -> f32 {
     0.5 * (ROOM - side as f32 * CELL)
 }
 
