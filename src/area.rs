@@ -189,7 +189,7 @@ fn disk_area(poly: &Poly, r: f32, local: (f32, f32)) -> f32 {
         let qc = dot(a, a) - r2;
         let disc = qb * qb - qa * qc;
         let (t1, t2) = if qa > 0.0 && disc > 0.0 {
-            let s = libm::sqrtf(disc);
+            let s = crate::pose::sqrt(disc);
             ((-qb - s) / qa, (-qb + s) / qa)
         } else {
             // A degenerate edge, or a line that misses or grazes the circle:
@@ -235,7 +235,7 @@ fn disk_area(poly: &Poly, r: f32, local: (f32, f32)) -> f32 {
 /// `θ = 2·asin(|q − p| / 2r)` from the chord, accurate for short chords; a
 /// series replaces `θ − sin θ` where the difference would cancel.
 fn segment_area(p: (f32, f32), q: (f32, f32), r: f32) -> f32 {
-    let chord = libm::sqrtf((q.0 - p.0) * (q.0 - p.0) + (q.1 - p.1) * (q.1 - p.1));
+    let chord = crate::pose::sqrt((q.0 - p.0) * (q.0 - p.0) + (q.1 - p.1) * (q.1 - p.1));
     let theta = 2.0 * libm::asinf((0.5 * chord / r).min(1.0));
     let t2 = theta * theta;
     let excess = if theta < 0.5 {

@@ -298,7 +298,7 @@ impl Bands {
 
     /// The largest distance at which a cell can be free or occupied.
     pub(crate) fn reach(&self) -> f32 {
-        libm::sqrtf(self.occupied)
+        crate::pose::sqrt(self.occupied)
     }
 }
 
@@ -438,7 +438,7 @@ mod tests {
             let f = b.fixed(t.scale);
             for k in 0..2000 {
                 let (u, v) = (k as f32 * 0.00107, (k % 37) as f32 * 0.0093 - 0.17);
-                let d = libm::sqrtf(u * u + v * v);
+                let d = crate::pose::sqrt(u * u + v * v);
                 let near_edge = |e: f32| (d * d - e).abs() < 4e-6 * (1.0 + d);
                 if near_edge(b.free) || near_edge(b.occupied) {
                     continue;

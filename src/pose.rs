@@ -16,11 +16,11 @@ use crate::Error;
 /// 1e-3` rad). Always finite and in `[−1, 1]` for finite `x`; NaN for NaN or
 /// ±∞ (callers have checked their input).
 pub fn sincos(x: f32) -> (f32, f32) {
-    use core::f32::consts::{FRAC_2_PI, TAU};
+    use core::f32::consts::FRAC_2_PI;
     if !x.is_finite() {
         return (f32::NAN, f32::NAN);
     }
-    let x = if x.abs() > 8192.0 { x % TAU } else { x };
+    let x = if x.abs() > 8192.0 { rem_tau(x) } else { x };
     // π/2 = P1 + P2 + P3; P1 and P2 have few enough bits that k·P1 and k·P2
     // are exact for |k| < 2^13.
     const P1: f32 = 1.570_312_5;
@@ -51,6 +51,97 @@ pub fn sincos(x: f32) -> (f32, f32) {
         2 => (-s, -c),
         _ => (-c, s),
     }
+}
+
+/// The correctly rounded `√x`, as IEEE 754 defines it (and `libm::sqrtf`
+/// computes it): on a core with an FPU `libm`'s, which is the hardware's
+/// instruction on x86; on a soft-float Arm core (see `bayes::SOFT_FLOAT`)
+/// a digit-by-digit square root in 32-bit integers (the algorithm of fdlibm's
+/// `e_sqrtf.c`), about 150 bytes of code where `libm`'s soft routine and its
+/// table are 520, and the same bits (tested against `libm` over every
+/// exponent and millions of mantissas).
+#[inline]
+pub(crate) fn sqrt(x: f32) -> f32 {
+    // Arm only: on RISC-V (32 × 32 → 64-bit multiplies in hardware)
+    // `libm`'s table-driven routine is about 4% of a rig cycle faster.
+    if crate::bayes::SOFT_FLOAT && cfg!(target_arch = "arm") {
+        sqrt_digits(x)
+    } else {
+        libm::sqrtf(x)
+    }
+}
+
+/// See [`sqrt`]: one result bit per step, then round to nearest (a square
+/// root is never exactly half-way between two floats, so ties cannot
+/// occur).
+fn sqrt_digits(x: f32) -> f32 {
+    let mut ix = x.to_bits() as i32;
+    // NaN and ±∞: NaN stays NaN, +∞ stays +∞, −∞ becomes NaN.
+    if ix & 0x7f80_0000 == 0x7f80_0000 {
+        return if ix == 0x7f80_0000 { x } else { f32::NAN };
+    }
+    // ±0 stay as they are; negative numbers have no square root.
+    if ix <= 0 {
+        return if ix & 0x7fff_ffff == 0 { x } else { f32::NAN };
+    }
+    let mut m = ix >> 23;
+    if m == 0 {
+        // Subnormal: normalise.
+        let mut i = 0;
+        while ix & 0x0080_0000 == 0 {
+            ix <<= 1;
+            i += 1;
+        }
+        m -= i - 1;
+    }
+    m -= 127;
+    ix = (ix & 0x007f_ffff) | 0x0080_0000;
+    if m & 1 != 0 {
+        ix += ix;
+    }
+    m >>= 1;
+    ix += ix;
+    let (mut q, mut s) = (0i32, 0i32);
+    let mut r = 0x0100_0000i32;
+    while r != 0 {
+        let t = s + r;
+        if t <= ix {
+            s = t + r;
+            ix -= t;
+            q += r;
+        }
+        ix += ix;
+        r >>= 1;
+    }
+    if ix != 0 {
+        q += q & 1;
+    }
+    f32::from_bits(((q >> 1) + 0x3f00_0000 + (m << 23)) as u32)
+}
+
+/// `x % TAU` (the f32 2π) for a finite `x`, exactly as `fmodf` computes it,
+/// by long division in f32: subtract the largest `TAU·2^k` not above the
+/// remainder, for `k` from the top down to 0. Each subtraction is exact
+/// (Sterbenz: the remainder is between `t` and `2t`) and so is each halving
+/// of `t`, so the result is the exact remainder; at most 128 steps (for
+/// `f32::MAX`), and no `fmodf`, whose code and helper cost 650 bytes of
+/// flash on a Cortex-M for an input no robot heading reaches.
+fn rem_tau(x: f32) -> f32 {
+    use core::f32::consts::TAU;
+    let a = x.abs();
+    let mut t = TAU;
+    // `t * 2.0` overflows to infinity before passing `a`: the loop ends.
+    while t * 2.0 <= a {
+        t *= 2.0;
+    }
+    let mut r = a;
+    while t >= TAU {
+        if r >= t {
+            r -= t;
+        }
+        t *= 0.5;
+    }
+    if x < 0.0 { -r } else { r }
 }
 
 /// `(sin, cos)` of `a + b` from those of `a` and `b`: the rotation a rig
@@ -165,5 +256,63 @@ mod tests {
             Pose::new(0.0, 0.0, f32::INFINITY).check(),
             Err(Error::NonFinite)
         );
+    }
+
+    /// The digit-by-digit square root is `libm`'s (x86's `sqrtss`), bit
+    /// for bit: every exponent with edge and random mantissas, subnormals,
+    /// zeros, infinities, NaN and negative numbers.
+    #[test]
+    fn sqrt_digits_is_correctly_rounded() {
+        let mut x = 0x9e37_79b9u32;
+        let check = |bits: u32| {
+            let v = f32::from_bits(bits);
+            let (got, want) = (sqrt_digits(v), libm::sqrtf(v));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "sqrt({v:e}) = {got:e}, want {want:e}"
+            );
+        };
+        for e in 0u32..256 {
+            for m in [0u32, 1, 2, 0x3f_ffff, 0x40_0000, 0x7f_fffe, 0x7f_ffff] {
+                check(e << 23 | m);
+                check(0x8000_0000 | e << 23 | m);
+            }
+        }
+        for _ in 0..3_000_000 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            check(x & 0x7fff_ffff);
+            check(x);
+        }
+    }
+
+    /// The long division gives `fmodf`'s exact remainder, bit for bit.
+    #[test]
+    fn rem_tau_is_fmod() {
+        use core::f32::consts::TAU;
+        let mut x = 0x2545_f491u32;
+        let values = [
+            8192.5f32,
+            -8192.5,
+            1e5,
+            -3.3e7,
+            1e30,
+            f32::MAX,
+            -f32::MAX,
+            12_868.0,
+        ];
+        for &v in &values {
+            assert_eq!(rem_tau(v).to_bits(), (v % TAU).to_bits(), "{v:e}");
+        }
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            let v = f32::from_bits(x);
+            if v.is_finite() && v.abs() > 8192.0 {
+                assert_eq!(rem_tau(v).to_bits(), (v % TAU).to_bits(), "{v:e}");
+            }
+        }
     }
 }

@@ -255,7 +255,8 @@ impl<'p> Rig<'p, 8> {
     /// [`RC_TANK_MOUNTS`].
     pub fn rc_tank<P: AsPattern + ?Sized>(pattern: &'p P) -> Self {
         let mut rig = Rig::new();
-        for mount in RC_TANK_MOUNTS {
+        // By reference: iterating the array by value copies it first.
+        for &mount in &RC_TANK_MOUNTS {
             // Cannot fail: 8 finite mounts into a rig of 8.
             let _ = rig.add(mount, pattern);
         }

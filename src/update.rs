@@ -388,7 +388,7 @@ impl<'p> Scan<'p> {
         // Lines and cells beyond this many cells from the map are never
         // visited, which bounds the work for a sensor mounted far off a robot
         // at the edge (ranges beyond them come out empty).
-        let slack = ((support + margin) / cs + 2.0).min(1.0e7) as i32;
+        let slack = fmin((support + margin) / cs + 2.0, 1.0e7) as i32;
         let table = pattern.table();
         // `check_extent` holds both sides below 2^18 cells.
         let (w, h) = (layout.width as i32, layout.height as i32);
@@ -453,7 +453,7 @@ impl<'p> Scan<'p> {
         if chord2 <= 0.0 {
             return None;
         }
-        let half = libm::sqrtf(chord2) * self.inv_cs;
+        let half = crate::pose::sqrt(chord2) * self.inv_cs;
         let (mut lo, mut hi) = (self.centre - half, self.centre + half);
         for cut in &self.cuts {
             let b = cut.c0 + lf * cut.c1;
@@ -666,17 +666,15 @@ pub(crate) fn apply_rotated<C: Cell>(
             continue;
         };
         let first_cell = scan.at(line, a);
-        update.updated += if run_stride == 1 {
-            scan.fuse_run(span.iter_mut(), first_cell, &clamp)
-        } else {
-            scan.fuse_run(
-                // The stride is the grid's width, at least 1; max(1) tells
-                // the compiler so, which removes step_by's panic on 0.
-                span.iter_mut().step_by((run_stride as usize).max(1)),
-                first_cell,
-                &clamp,
-            )
-        };
+        // One loop for rows (stride 1) and columns (stride the width): a
+        // second copy for rows saves about 1 % of the instructions and costs
+        // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+        // compiler so, which removes step_by's panic on 0.
+        update.updated += scan.fuse_run(
+            span.iter_mut().step_by((run_stride as usize).max(1)),
+            first_cell,
+            &clamp,
+        );
     }
     update
 }
