@@ -212,15 +212,8 @@ fn laser(which: &str, cycles: usize) -> Option<usize> {
     match which {
         "cpm" => {
             let p = pattern(&log.fov, LOG_CS);
-            let mut cells = vec![0.5f32; log.width * log.height];
-            let mut view = GridViewMut::from_slice(
-                &mut cells,
-                log.width,
-                log.height,
-                log.geometry,
-                Clamp::PAPER,
-            )
-            .unwrap();
+            let mut cells = log.cells();
+            let mut view = log.view(&mut cells);
             for s in scans {
                 touched += view
                     .update_scan(&*p, s.pose, s.start, s.increment, &s.measurements)

@@ -335,15 +335,8 @@ fn laser_log(c: &mut Criterion) {
     g.sample_size(10);
     const N: usize = pattern_capacity(&LOG_FOV, LOG_CS, 1);
     let p: Box<Pattern<N>> = Box::new(Pattern::new(&log.fov, LOG_CS, 1).unwrap());
-    let mut cells = vec![0.5f32; log.width * log.height];
-    let mut map = GridViewMut::from_slice(
-        &mut cells,
-        log.width,
-        log.height,
-        log.geometry,
-        Clamp::PAPER,
-    )
-    .unwrap();
+    let mut cells = log.cells();
+    let mut map = log.view(&mut cells);
     let replay = |map: &mut GridViewMut<'_>| {
         let (mut touched, mut off_map) = (0, 0);
         for s in &log.scans {

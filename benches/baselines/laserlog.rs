@@ -9,7 +9,7 @@
 
 use std::path::PathBuf;
 
-use cpm::{FieldOfView, Geometry, Measurement, Pose};
+use cpm::{Clamp, FieldOfView, Geometry, GridViewMut, Measurement, Pose};
 use cpm_tools::carmen::{Options, Reader};
 
 /// Scans replayed.
@@ -49,6 +49,20 @@ pub struct LaserLog {
     pub height: usize,
     pub origin: (f32, f32),
     pub geometry: Geometry,
+}
+
+impl LaserLog {
+    /// An unknown map of the log's size, as a view over `cells` (which
+    /// [`LaserLog::cells`] makes).
+    pub fn view<'a>(&self, cells: &'a mut [f32]) -> GridViewMut<'a> {
+        GridViewMut::from_slice(cells, self.width, self.height, self.geometry, Clamp::PAPER)
+            .unwrap()
+    }
+
+    /// The cells of an unknown map of the log's size.
+    pub fn cells(&self) -> Vec<f32> {
+        vec![0.5; self.width * self.height]
+    }
 }
 
 /// The shared log's directory: `../shared/data/carmen` beside the
