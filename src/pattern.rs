@@ -429,7 +429,26 @@ impl Table<'_> {
     }
 
     /// The index of the lattice entry nearest sensor-frame point `(u, v)`
-    /// (fixed point), `None` outside the table.
+    /// (fixed point), `None` outside the table (see [`Table::slot`]).
+    #[cfg(test)]
+    pub(crate) fn index(&self, u: i32, v: i32) -> Option<usize> {
+        let (bu, bv) = self.biased((u, v));
+        let k = self.slot(bu, bv);
+        (k != usize::MAX).then_some(k)
+    }
+
+    /// `(u, v)` with the table's biases added: the form
+    /// [`Table::lookup_biased`] takes, so that a run adds them once.
+    #[inline(always)]
+    pub(crate) fn biased(&self, (u, v): (i32, i32)) -> (i32, i32) {
+        (u.wrapping_add(self.col_bias), v.wrapping_add(self.row_bias))
+    }
+
+    /// The index of the lattice entry nearest the biased point `(bu, bv)`,
+    /// `usize::MAX` outside the table: `⌊u/h + ½⌋ − i_min` and
+    /// `⌊v/h + ½⌋` by arithmetic shifts, `j` folded onto the stored half,
+    /// and both range tests in one branch-free condition (a negative `i`
+    /// wraps to a huge `u32`).
     ///
     /// Rounding is half-up in the *signed* sensor frame, `j = ⌊v/h + ½⌋`,
     /// before folding `j` onto the stored half (`|j|`): cell centres exactly
@@ -437,50 +456,29 @@ impl Table<'_> {
     /// the rows one by one on both sides of the axis, instead of skipping or
     /// doubling rows as rounding `|v|` would.
     #[inline(always)]
-    pub(crate) fn index(&self, u: i32, v: i32) -> Option<usize> {
-        // ⌊u/h + ½⌋ − i_min and ⌊v/h + ½⌋ + rows, by arithmetic shifts.
-        let i = u.wrapping_add(self.col_bias) >> self.frac;
-        let j = (v.wrapping_add(self.row_bias) >> self.frac).wrapping_sub(self.rows);
-        // i in [0, cols) and |j| < rows; negative i wraps to a huge u32.
-        if (i as u32) < self.cols && j.unsigned_abs() < self.rows as u32 {
-            Some(j.unsigned_abs() as usize * self.cols as usize + i as usize)
-        } else {
-            None
-        }
-    }
-
-    /// `(u, v)` with the table's biases added: the form
-    /// [`Table::lookup_biased`] takes.
-    #[inline(always)]
-    pub(crate) fn biased(&self, (u, v): (i32, i32)) -> (i32, i32) {
-        (u.wrapping_add(self.col_bias), v.wrapping_add(self.row_bias))
-    }
-
-    /// [`Table::lookup`] at biased coordinates ([`Table::biased`]): a run
-    /// adds the biases once, not per cell.
-    #[inline(always)]
-    pub(crate) fn lookup_biased(&self, bu: i32, bv: i32) -> f32 {
+    fn slot(&self, bu: i32, bv: i32) -> usize {
         let i = (bu >> self.frac) as u32;
         let j = (bv >> self.frac).wrapping_sub(self.rows).unsigned_abs();
-        // Both range tests in one branch-free condition; outside, an index
-        // past the end, which the slice's own check turns into 0.5.
-        let inside = (i < self.cols) & (j < self.rows as u32);
-        let idx = if inside {
+        if (i < self.cols) & (j < self.rows as u32) {
             j as usize * self.cols as usize + i as usize
         } else {
             usize::MAX
-        };
-        self.values.get(idx).copied().unwrap_or(0.5)
+        }
+    }
+
+    /// [`Table::lookup`] at biased coordinates ([`Table::biased`]); outside
+    /// the table the slice's own bounds check turns `usize::MAX` into 0.5.
+    #[inline(always)]
+    pub(crate) fn lookup_biased(&self, bu: i32, bv: i32) -> f32 {
+        self.values.get(self.slot(bu, bv)).copied().unwrap_or(0.5)
     }
 
     /// The pattern's `Occup0` at sensor-frame point `(u, v)` (fixed
     /// point): the nearest lattice entry, `0.5` (unknown) outside.
     #[inline(always)]
     pub(crate) fn lookup(&self, u: i32, v: i32) -> f32 {
-        match self.index(u, v) {
-            Some(idx) => self.values.get(idx).copied().unwrap_or(0.5),
-            None => 0.5,
-        }
+        let (bu, bv) = self.biased((u, v));
+        self.lookup_biased(bu, bv)
     }
 }
 

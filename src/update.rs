@@ -506,11 +506,9 @@ impl<'p> Scan<'p> {
         self.bands.occupancy(u, v, &self.table)
     }
 
-    /// How many of the `n` cells of a run from coordinates `start` the
-    /// reading would change (the off-map parts of a line): the loop of
-    /// [`Scan::fuse_run`] without the fusion, about a third of its work
-    /// per cell.
-    /// [`Scan::count_run`] over the cells of `lo..=hi` outside `a..=b`.
+    /// How many cells of the run `lo..=hi` of line `line` that lie outside
+    /// its on-map part `a..=b` the reading would change: [`Scan::count_run`]
+    /// on the part before and the part after.
     #[inline(always)]
     fn count_off_map(&self, line: i32, (lo, hi): (i32, i32), (a, b): (i32, i32)) -> usize {
         let mut count = 0;
@@ -561,8 +559,9 @@ impl<'p> Scan<'p> {
         q
     }
 
-    /// How many of the `n` cells of a run from `start` the reading would
-    /// change.
+    /// How many of the `n` cells of a run from coordinates `start` the
+    /// reading would change: the loop of [`Scan::fuse_run`] without the
+    /// fusion.
     #[inline(always)]
     fn count_run(&self, start: (i32, i32), n: i32) -> usize {
         let mut w = self.walk(start);
