@@ -8,7 +8,7 @@ use crate::pattern::AsPattern;
 use crate::pattern::PatternRef;
 use crate::pose::{add_angles, sincos};
 use crate::update::{apply_rotated, check_cell_size, check_extent};
-use crate::{Error, Measurement, Outcome, Pose, Reading};
+use crate::{Error, Measurement, Pose, Reading};
 
 /// One sensor on a rig: its mounting pose on the robot, `(sin, cos)` of its
 /// mounting angle, and its pattern.
@@ -158,30 +158,34 @@ impl<'p, const N: usize> Rig<'p, N> {
         }
         robot.check()?;
         check_extent(grid)?;
-        let mut interpreted: heapless::Vec<Reading, N> = heapless::Vec::new();
-        for (mount, &s) in self.mounts.iter().zip(readings) {
+        // Check every reading first (the map is unchanged on error) and
+        // count how each was read, then interpret each again while applying
+        // it: no copy of the readings, and only two sums live in the loop.
+        let mut total = RigUpdate::default();
+        for (mount, &m) in self.mounts.iter().zip(readings) {
             check_cell_size(&mount.pattern, grid)?;
-            let reading = Reading::new(s, &mount.pattern.meta.fov)?;
-            // Cannot fail: both vectors have capacity N and len <= N.
-            let _ = interpreted.push(reading);
+            match Reading::new(m, &mount.pattern.meta.fov)? {
+                Reading::NoEcho => total.no_echo += 1,
+                Reading::Ignored => total.ignored += 1,
+                Reading::Skipped => total.skipped += 1,
+                Reading::Echo(_) | Reading::FreeTo(_) => {}
+            }
         }
         grid.layout()
             .cell_of(robot.x, robot.y)
             .ok_or(Error::PoseOffMap)?;
-        let mut total = RigUpdate::default();
         // One sincos per cycle: each sensor's heading is the robot's
         // composed with the mount's, stored when the mount was added.
         let (s, c) = sincos(robot.theta);
-        // By reference: moving the vector into the loop would copy it.
-        for (mount, &reading) in self.mounts.iter().zip(interpreted.iter()) {
+        for (mount, &m) in self.mounts.iter().zip(readings) {
+            let Ok(reading) = Reading::new(m, &mount.pattern.meta.fov) else {
+                continue;
+            };
             let sensor = robot.compose_with((s, c), mount.pose);
             let rotation = add_angles((s, c), mount.rotation);
             let u = apply_rotated(&mount.pattern, grid, &sensor, rotation, reading);
             total.updated += u.updated;
             total.off_map += u.off_map;
-            total.no_echo += usize::from(u.outcome == Outcome::NoEcho);
-            total.ignored += usize::from(u.outcome == Outcome::BelowMinRange);
-            total.skipped += usize::from(u.outcome == Outcome::Skipped);
         }
         Ok(total)
     }

@@ -133,6 +133,7 @@ impl HalfPlane {
     /// The sensor-frame half-plane `n·(u, v) >= −t·(|n.u| + |n.v|)` (the
     /// half-plane `n·p >= 0` dilated by the sensor-aligned square of
     /// half-side `t`), in world offsets for a sensor heading `(sin, cos)`.
+    #[inline(always)]
     fn new(n: (f32, f32), t: f32, (sin, cos): (f32, f32)) -> Self {
         let nx = cos * n.0 - sin * n.1;
         let ny = sin * n.0 + cos * n.1;
@@ -187,7 +188,8 @@ struct Cut {
 impl Cut {
     /// The cut of `plane` for lines at offset `d0 + line·cs` from the sensor
     /// and a sensor at run cell `centre`.
-    fn new(plane: &HalfPlane, d0: f32, centre: f32, cs: f32, inv_cs: f32) -> Self {
+    #[inline(always)]
+    fn new(plane: &HalfPlane, (d0, centre, cs, inv_cs): (f32, f32, f32, f32)) -> Self {
         if plane.nx == 0.0 {
             // ny·d + off >= 0.
             return Cut {
@@ -211,10 +213,26 @@ impl Cut {
     }
 }
 
+impl Cut {
+    /// Narrow the run interval `[lo, hi]` on line `lf` (the line number);
+    /// `false` if the line misses the half-plane altogether.
+    #[inline(always)]
+    fn narrow(&self, lf: f32, lo: &mut f32, hi: &mut f32) -> bool {
+        let b = self.c0 + lf * self.c1;
+        match self.side {
+            Side::Lower => *lo = fmax(*lo, b),
+            Side::Upper => *hi = fmin(*hi, b),
+            Side::Whole => return b >= 0.0,
+        }
+        true
+    }
+}
+
 /// The y-extent `(min, max)` of offsets of the sector of radius `radius`,
 /// half-angle with `(sin, cos) = half`, about heading `(sin, cos) = axis`:
 /// the apex, the two arc ends, and the arc's top or bottom if it passes
 /// through straight up or down.
+#[inline(always)]
 fn sector_y_extent(radius: f32, axis: (f32, f32), half: (f32, f32)) -> (f32, f32) {
     // Edge directions at heading ∓ half.
     let s0 = axis.0 * half.1 - axis.1 * half.0; // sin(θ − h)
@@ -309,6 +327,54 @@ struct Axis {
     step: (i32, i32),
 }
 
+impl Axis {
+    /// The axis of a map edge at `origin` (cells of `cs`, `len` of them,
+    /// `stride` apart) for a sensor at `at` on it, with the fixed-point
+    /// `step` of one cell; the sensor's cell clamped to `slack` cells
+    /// around the map. Inlined: out of line, it (and the soft-float
+    /// division it calls) would add its frame to the deepest stack.
+    #[inline(always)]
+    fn new(
+        origin: f32,
+        at: f32,
+        (len, stride): (i32, i32),
+        step: (f32, f32),
+        (cs, slack): (f32, i32),
+        table: &Table<'_>,
+    ) -> Self {
+        Axis {
+            origin,
+            sensor: at,
+            len,
+            stride,
+            at_sensor: floor_index((at - origin) / cs, -slack - len, len + slack),
+            step: (table.fixed_point(step.0), table.fixed_point(step.1)),
+        }
+    }
+}
+
+/// `p + k·a + m·b` in wrapping arithmetic, for `(k, m)` and steps `(a, b)`.
+#[inline(always)]
+fn step_by(p: (i32, i32), (k, m): (i32, i32), (a, b): ((i32, i32), (i32, i32))) -> (i32, i32) {
+    (
+        p.0.wrapping_add(k.wrapping_mul(a.0))
+            .wrapping_add(m.wrapping_mul(b.0)),
+        p.1.wrapping_add(k.wrapping_mul(a.1))
+            .wrapping_add(m.wrapping_mul(b.1)),
+    )
+}
+
+/// The fixed-point coordinates of cell `(0, 0)` from those of the cell
+/// under the sensor, `anchor` (see [`Scan::at`]).
+#[inline(always)]
+fn back(anchor: (i32, i32), run: &Axis, line: &Axis) -> (i32, i32) {
+    step_by(
+        anchor,
+        (line.at_sensor.wrapping_neg(), run.at_sensor.wrapping_neg()),
+        (line.step, run.step),
+    )
+}
+
 /// One reading placed on one grid: everything the scan needs, computed once
 /// per reading.
 ///
@@ -322,12 +388,10 @@ struct Axis {
 struct Scan<'p> {
     table: Table<'p>,
     bands: FixedBands,
-    cs: f32,
-    inv_cs: f32,
+    /// All in cells: the square of the scanned radius, the line's offset
+    /// from the sensor `d0 + line`, and the sensor's position along the
+    /// runs, run cell `centre` (a fraction; cell centres are whole numbers).
     radius2: f32,
-    /// The line's offset from the sensor is `d0 + line·Cs` (metres), and
-    /// the sensor's position along the runs is run cell `centre` (a
-    /// fraction; cell centres are whole numbers).
     d0: f32,
     centre: f32,
     /// The three half-planes as bounds on the run, in run cells, linear in
@@ -336,8 +400,10 @@ struct Scan<'p> {
     slack: i32,
     run: Axis,
     line: Axis,
-    /// Fixed-point `(u, v)` of the centre of the cell under the sensor.
-    anchor: (i32, i32),
+    /// Fixed-point `(u, v)` of the centre of cell `(0, 0)` (line 0, run
+    /// 0), carried back from the cell under the sensor in wrapping
+    /// arithmetic (it may lie far off the map).
+    origin: (i32, i32),
     /// `|run step|²` in fixed point: the second difference of `Dc²` along
     /// a run.
     step2: i64,
@@ -345,6 +411,7 @@ struct Scan<'p> {
 
 impl<'p> Scan<'p> {
     /// The scan and its range of lines.
+    #[inline(always)]
     fn new(
         pattern: &PatternRef<'p>,
         layout: &Layout,
@@ -368,13 +435,6 @@ impl<'p> Scan<'p> {
         // with the axes swapped, the mirror image (cos, sin).
         let rot = if along_x { (sin, cos) } else { (cos, sin) };
         let mirror = if along_x { 1.0 } else { -1.0 };
-        let planes = [
-            // Left of the right edge, right of the left edge, ahead of the
-            // back (mirrored with the axes: left and right swap).
-            HalfPlane::new((hs, mirror * hc), t, rot),
-            HalfPlane::new((hs, -mirror * hc), t, rot),
-            HalfPlane::new((1.0, 0.0), t, rot),
-        ];
         // Lines: a visited centre is p = s + e with s in the cone, e in the
         // square (|e| <= t·√2) and |p| <= radius, so s lies in the sector of
         // radius min(r, radius + t·√2); widen its extent across the runs by
@@ -392,16 +452,11 @@ impl<'p> Scan<'p> {
         let table = pattern.table();
         // `check_extent` holds both sides below 2^18 cells.
         let (w, h) = (layout.width as i32, layout.height as i32);
-        let axis = |origin: f32, at: f32, len: i32, stride: i32, step: (f32, f32)| Axis {
-            origin,
-            sensor: at,
-            len,
-            stride,
-            at_sensor: floor_index((at - origin) / cs, -slack - len, len + slack),
-            step: (table.fixed_point(step.0), table.fixed_point(step.1)),
-        };
-        let x = axis(x0, sensor.x, w, 1, (cs * cos, -cs * sin));
-        let y = axis(y0, sensor.y, h, w, (cs * sin, cs * cos));
+        // No closures here: LLVM outlines them, and their frames (and the
+        // soft-float calls below them) add to the deepest stack.
+        let scale = (cs, slack);
+        let x = Axis::new(x0, sensor.x, (w, 1), (cs * cos, -cs * sin), scale, &table);
+        let y = Axis::new(y0, sensor.y, (h, w), (cs * sin, cs * cos), scale, &table);
         let (run, line) = if along_x { (x, y) } else { (y, x) };
         let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
         let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
@@ -419,25 +474,34 @@ impl<'p> Scan<'p> {
         let inv_cs = 1.0 / cs;
         let d0 = line.origin + 0.5 * cs - line.sensor;
         let centre = (run.sensor - run.origin) * inv_cs - 0.5;
-        let cuts = planes.map(|p| Cut::new(&p, d0, centre, cs, inv_cs));
+        // Left of the right edge, right of the left edge, ahead of the back
+        // (mirrored with the axes: left and right swap).
+        let line0 = (d0, centre, cs, inv_cs);
+        let cuts = [
+            Cut::new(&HalfPlane::new((hs, mirror * hc), t, rot), line0),
+            Cut::new(&HalfPlane::new((hs, -mirror * hc), t, rot), line0),
+            Cut::new(&HalfPlane::new((1.0, 0.0), t, rot), line0),
+        ];
         let step2 = i64::from(run.step.0) * i64::from(run.step.0)
             + i64::from(run.step.1) * i64::from(run.step.1);
         let scan = Scan {
             step2,
             table,
             bands: bands.fixed(table.scale),
-            cs,
-            inv_cs,
-            radius2: radius * radius,
-            d0,
+            radius2: (radius * inv_cs) * (radius * inv_cs),
+            d0: d0 * inv_cs,
             centre,
             cuts,
             slack,
             run,
             line,
-            anchor: (
-                table.fixed_point(dx * cos + dy * sin),
-                table.fixed_point(-dx * sin + dy * cos),
+            origin: back(
+                (
+                    table.fixed_point(dx * cos + dy * sin),
+                    table.fixed_point(-dx * sin + dy * cos),
+                ),
+                &run,
+                &line,
             ),
         };
         (scan, first, last)
@@ -448,24 +512,21 @@ impl<'p> Scan<'p> {
     #[inline(always)]
     fn run_range(&self, line: i32) -> Option<(i32, i32)> {
         let lf = line as f32;
-        let d = self.d0 + lf * self.cs;
+        let d = self.d0 + lf;
         let chord2 = self.radius2 - d * d;
         if chord2 <= 0.0 {
             return None;
         }
-        let half = crate::pose::sqrt(chord2) * self.inv_cs;
+        let half = crate::pose::sqrt(chord2);
         let (mut lo, mut hi) = (self.centre - half, self.centre + half);
-        for cut in &self.cuts {
-            let b = cut.c0 + lf * cut.c1;
-            match cut.side {
-                Side::Lower => lo = fmax(lo, b),
-                Side::Upper => hi = fmin(hi, b),
-                Side::Whole => {
-                    if b < 0.0 {
-                        return None;
-                    }
-                }
-            }
+        // Each cut by a constant index, not by iterating the array: a loop
+        // over it would keep the whole `Scan` in memory (and its fields in
+        // registers and spill slots too).
+        if !(self.cuts[0].narrow(lf, &mut lo, &mut hi)
+            && self.cuts[1].narrow(lf, &mut lo, &mut hi)
+            && self.cuts[2].narrow(lf, &mut lo, &mut hi))
+        {
+            return None;
         }
         if lo > hi {
             return None;
@@ -477,25 +538,16 @@ impl<'p> Scan<'p> {
     }
 
     /// Fixed-point sensor-frame coordinates of the centre of the cell at
-    /// `(line, run)`: the anchor's plus integer multiples of the axis steps,
-    /// so they do not depend on where or in which direction a scan reaches
-    /// the cell; the steps' rounding (under 2^-frac·h each) adds up to less
-    /// than a thousandth of a lattice step across the cone.
+    /// `(line, run)`: those of the cell under the sensor (the anchor) plus
+    /// integer multiples of the axis steps, so they do not depend on where
+    /// or in which direction a scan reaches the cell; the steps' rounding
+    /// (under 2^-frac·h each) adds up to less than a thousandth of a lattice
+    /// step across the cone. Computed from `origin`: in wrapping arithmetic
+    /// `origin + line·ls + run·rs` is exactly `anchor + (line − line₀)·ls +
+    /// (run − run₀)·rs`, with two subtractions and two live values fewer.
     #[inline(always)]
     fn at(&self, line: i32, run: i32) -> (i32, i32) {
-        let k = line.wrapping_sub(self.line.at_sensor);
-        let m = run.wrapping_sub(self.run.at_sensor);
-        let (ls, rs) = (self.line.step, self.run.step);
-        (
-            self.anchor
-                .0
-                .wrapping_add(k.wrapping_mul(ls.0))
-                .wrapping_add(m.wrapping_mul(rs.0)),
-            self.anchor
-                .1
-                .wrapping_add(k.wrapping_mul(ls.1))
-                .wrapping_add(m.wrapping_mul(rs.1)),
-        )
+        step_by(self.origin, (line, run), (self.line.step, self.run.step))
     }
 
     /// Eq. 2 and 3 for the cell at `(u, v)`: the reading's occupancy `q`

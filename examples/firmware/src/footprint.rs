@@ -85,7 +85,15 @@ pub fn run(cs: CriticalSection<'_>) -> bool {
     };
     map.place(GEOMETRY, cpm::Clamp::PAPER);
     team.place(GEOMETRY, cpm::Clamp::PAPER);
-    let rig = cpm::Rig::rc_tank(&sop);
+    // Built in place, as a firmware builds the rig of its own robot
+    // (`Rig::rc_tank` returns its 260 bytes by value: a `memcpy`, which
+    // would pull compiler-builtins' 700-byte `memcpy` into this firmware).
+    let mut rig: cpm::Rig<'_, 8> = cpm::Rig::new();
+    for &mount in &cpm::RC_TANK_MOUNTS {
+        if rig.add(mount, &sop).is_err() {
+            return false;
+        }
+    }
     let cycles = black_box(&script::CYCLES);
     let mut tally = Tally::default();
     let ((), stack, overflow) = stack_of(|| {
