@@ -45,6 +45,8 @@
 
 use crate::Error;
 
+mod soft;
+
 /// The paper's lower clamp bound, `1e-6` (stored as the nearest f32,
 /// `9.99999997e-7`).
 pub const PAPER_LOWER: f32 = 1e-6;
@@ -57,8 +59,15 @@ pub const PAPER_UPPER: f32 = 1.0 - 1e-6;
 ///
 /// For `p ∈ (0, 1)` and `q ∈ [0, 1]` the result is in `[0, 1]` and finite
 /// (see the module docs); callers clamp it.
+///
+/// On a core without an FPU ([`SOFT_FLOAT`]) the same result, bit for bit,
+/// comes from integer routines specialised to probabilities (`soft`),
+/// instead of six calls into the general soft-float library.
 #[inline(always)]
 pub(crate) fn eq5(p: f32, q: f32) -> f32 {
+    if SOFT_FLOAT && let Some(r) = soft::eq5(p, q) {
+        return r;
+    }
     let a = p * q;
     let b = (1.0 - p) * (1.0 - q);
     a / (a + b)

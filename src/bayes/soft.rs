@@ -1,0 +1,279 @@
+//! Eq. 5 in integer arithmetic, bit for bit what IEEE 754 single precision
+//! gives, for cores without an FPU (see [`super::SOFT_FLOAT`]).
+//!
+//! On such a core each `f32` operation of `p·q / (p·q + (1 − p)(1 − q))` is
+//! a call into compiler-builtins' general routines, which handle every sign,
+//! NaN, infinity, subnormal and rounding case. Eq. 5 on a probability needs
+//! none of that: in the domain below every operand and every intermediate
+//! is a positive normal number and the result lies in `(0, 1]`. The
+//! multiplications, the subtractions from 1 and the addition here are those
+//! operations for that case only, each rounded to nearest, ties to even,
+//! exactly as the hardware (or the general routine) rounds; the division
+//! stays with the library. The tests compare every routine, and Eq. 5 as a
+//! whole, with the host's `f32` arithmetic over millions of operands.
+//!
+//! Domain ([`eq5`] returns `None` outside it and the caller computes in
+//! `f32`): `p` in `[2^-30, 1)`, `q` in `[2^-30, 1)` or exactly 0 or 1.
+//! Everything the update loop fuses lies there (the clamp's bounds of
+//! `1e-6` are about `2^-20`).
+
+/// Exponent field of `2^-30`, the least `p` and `q` handled.
+const MIN_EXP: u32 = 127 - 30;
+/// `1.0` as bits.
+const ONE: u32 = 0x3f80_0000;
+/// The implicit bit of a normal mantissa.
+const HIDDEN: u32 = 1 << 23;
+
+/// `x`'s exponent field and its 24-bit mantissa (implicit bit set), for a
+/// positive normal `x`.
+#[inline(always)]
+fn parts(x: u32) -> (u32, u32) {
+    (x >> 23, (x & (HIDDEN - 1)) | HIDDEN)
+}
+
+/// Round to nearest, ties to even, and pack: exponent field `e` (1..=254
+/// after any carry), 24-bit mantissa `m` (implicit bit set), and whether the
+/// discarded part is above half an ulp (`above`) or exactly half (`tie`).
+/// A carry out of the mantissa moves into the exponent, as it should.
+#[inline(always)]
+fn pack(e: u32, m: u32, above: bool, tie: bool) -> u32 {
+    let up = above | (tie & (m & 1 == 1));
+    ((e << 23) | (m & (HIDDEN - 1))) + u32::from(up)
+}
+
+/// `x · y` for positive normal `x`, `y` whose product is normal: the 48-bit
+/// product of the mantissas from four 12 × 12-bit products, so that no
+/// 64-bit multiplication (a library call on a Cortex-M0) is needed. Out of
+/// line, like [`one_minus`]: Eq. 5 calls each twice, and one copy keeps the
+/// Cortex-M0's flash within its goal.
+#[inline(never)]
+pub(crate) fn mul(x: u32, y: u32) -> u32 {
+    let (ex, mx) = parts(x);
+    let (ey, my) = parts(y);
+    let (xh, xl) = (mx >> 12, mx & 0xfff);
+    let (yh, yl) = (my >> 12, my & 0xfff);
+    let mid = xh * yl + xl * yh; // < 2^25
+    let low = ((mid & 0xfff) << 12) + xl * yl; // < 2^25
+    // The product is hi·2^24 + low24, hi in [2^22, 2^24).
+    let hi = xh * yh + (mid >> 12) + (low >> 24);
+    let low = low & 0xff_ffff;
+    if hi >= HIDDEN {
+        // Product in [2^47, 2^48): the mantissa is hi, the rest low.
+        let half = 1 << 23;
+        pack(ex + ey - 126, hi, low > half, low == half)
+    } else {
+        let m = (hi << 1) | (low >> 23);
+        let rest = low & 0x7f_ffff;
+        let half = 1 << 22;
+        pack(ex + ey - 127, m, rest > half, rest == half)
+    }
+}
+
+/// `x + y` for positive normal `x`, `y` (sum below 2^128): the smaller
+/// aligned to the larger with three extra bits (guard, round, sticky).
+#[inline(always)]
+pub(crate) fn add(x: u32, y: u32) -> u32 {
+    let (x, y) = if x >= y { (x, y) } else { (y, x) };
+    let (ex, mx) = parts(x);
+    let (ey, my) = parts(y);
+    let d = ex - ey;
+    let big = mx << 3;
+    let small = my << 3;
+    let small = if d >= 27 {
+        // Below an eighth of x's ulp: only its stickiness is left.
+        1
+    } else {
+        let lost = small & ((1 << d) - 1);
+        (small >> d) | u32::from(lost != 0)
+    };
+    let mut s = big + small; // < 2^28
+    let mut e = ex;
+    if s >= 1 << 27 {
+        s = (s >> 1) | (s & 1);
+        e += 1;
+    }
+    let low = s & 7;
+    pack(e, s >> 3, low > 4, low == 4)
+}
+
+/// `1 − x` for `x` in `[2^-30, 1)`: exact for `x >= 0.5` (Sterbenz), one
+/// rounding otherwise (the result then lies in `(0.5, 1]`).
+#[inline(never)]
+pub(crate) fn one_minus(x: u32) -> u32 {
+    let (ex, mx) = parts(x);
+    if ex == 126 {
+        // x in [0.5, 1): 1 − x = (2^24 − mx)·2^-24, exactly; normalise.
+        let d = (1 << 24) - mx; // in [1, 2^23]
+        let s = d.leading_zeros() - 8;
+        ((126 - s) << 23) | ((d << s) & (HIDDEN - 1))
+    } else {
+        // x = mx·2^-k in units of 2^-24 (k >= 1): 1 − x = 2^24 − mx/2^k,
+        // as a 24-bit mantissa in [2^23, 2^24) and the discarded fraction.
+        let k = 126 - ex; // 1..=29
+        let mask = (1 << k) - 1;
+        let (whole, frac) = (mx >> k, mx & mask);
+        let (m, rest) = if frac == 0 {
+            ((1 << 24) - whole, 0)
+        } else {
+            ((1 << 24) - whole - 1, (1 << k) - frac)
+        };
+        let half = 1 << (k - 1);
+        pack(126, m, rest > half, rest == half)
+    }
+}
+
+/// Eq. 5, `p·q / (p·q + (1 − p)(1 − q))`, as `f32` arithmetic computes it,
+/// for `p` in `[2^-30, 1)` and `q` in `[2^-30, 1)` or exactly 0 or 1;
+/// `None` outside that domain. Out of line: one copy serves the update
+/// loop and the merge, and its registers are its own.
+#[inline(never)]
+pub(crate) fn eq5(p: f32, q: f32) -> Option<f32> {
+    let (p, q) = (p.to_bits(), q.to_bits());
+    let normal = |x: u32| (MIN_EXP << 23..ONE).contains(&x);
+    if !normal(p) {
+        return None;
+    }
+    if q == 0 {
+        // 0 / (0 + (1 − p)): +0.
+        return Some(0.0);
+    }
+    if q == ONE {
+        // p / (p + 0): exactly 1.
+        return Some(1.0);
+    }
+    if !normal(q) {
+        return None;
+    }
+    let a = mul(p, q);
+    let b = mul(one_minus(p), one_minus(q));
+    // The division stays with the library: its reciprocal iteration is
+    // cheaper than restoring division (measured on the Cortex-M0: 463,011
+    // instructions per rig cycle against 488,297 with a 24-step loop).
+    Some(f32::from_bits(a) / f32::from_bits(add(a, b)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// xorshift64*: a deterministic stream of operands.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u32 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 32) as u32
+        }
+        /// A value in the domain, bits uniform in `[2^-30, 1)`: every
+        /// exponent equally often, so the small ones are tested too.
+        fn unit(&mut self) -> u32 {
+            let lo = MIN_EXP << 23;
+            lo + self.next() % (ONE - lo)
+        }
+    }
+
+    /// Values that sit on the edges: the domain's ends, 0.5 and its
+    /// neighbours, values with long runs of ones or zeros.
+    fn edges() -> impl Iterator<Item = u32> {
+        let lo = MIN_EXP << 23;
+        [
+            lo,
+            lo + 1,
+            0x3eff_ffff,
+            0x3f00_0000,
+            0x3f00_0001,
+            ONE - 1,
+            ONE - 2,
+            0x3f7f_fff0,
+            0x3400_0000,
+            0x3380_0001,
+            0x3e80_0000,
+            (1e-6f32).to_bits(),
+            (1.0f32 - 1e-6).to_bits(),
+            (0.1f32).to_bits(),
+            (0.9f32).to_bits(),
+        ]
+        .into_iter()
+    }
+
+    fn f(x: u32) -> f32 {
+        f32::from_bits(x)
+    }
+
+    #[test]
+    fn one_minus_is_the_f32_subtraction() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let all = edges().chain((0..2_000_000).map(|_| rng.unit()));
+        for x in all {
+            assert_eq!(one_minus(x), (1.0 - f(x)).to_bits(), "1 - {}", f(x));
+        }
+    }
+
+    #[test]
+    fn mul_and_add_are_the_f32_operations() {
+        let mut rng = Rng(0x0123_4567_89ab_cdef);
+        let edge: [u32; 15] = core::array::from_fn(|k| edges().nth(k).unwrap_or(ONE - 1));
+        for k in 0..1_500_000 {
+            let (x, y) = if k < edge.len() * edge.len() {
+                (edge[k / edge.len()], edge[k % edge.len()])
+            } else {
+                (rng.unit(), rng.unit())
+            };
+            assert_eq!(mul(x, y), (f(x) * f(y)).to_bits(), "{} * {}", f(x), f(y));
+            assert_eq!(add(x, y), (f(x) + f(y)).to_bits(), "{} + {}", f(x), f(y));
+        }
+        // Sums that carry into the next exponent and that round to it.
+        for (x, y) in [
+            (ONE - 1, ONE - 1),
+            (0x3f7f_ffff, 0x3380_0000),
+            (0x3f00_0000, 0x3f00_0000),
+        ] {
+            assert_eq!(add(x, y), (f(x) + f(y)).to_bits());
+        }
+    }
+
+    #[test]
+    fn eq5_is_the_f32_formula() {
+        let float = |p: f32, q: f32| {
+            let a = p * q;
+            let b = (1.0 - p) * (1.0 - q);
+            a / (a + b)
+        };
+        let mut rng = Rng(0xdead_beef_cafe_f00d);
+        let edge: [u32; 15] = core::array::from_fn(|k| edges().nth(k).unwrap_or(ONE - 1));
+        for k in 0..1_000_000 {
+            let (p, q) = if k < edge.len() * edge.len() {
+                (edge[k / edge.len()], edge[k % edge.len()])
+            } else {
+                (rng.unit(), rng.unit())
+            };
+            let (p, q) = (f(p), f(q));
+            assert_eq!(
+                eq5(p, q).map(f32::to_bits),
+                Some(float(p, q).to_bits()),
+                "{p} {q}"
+            );
+            for q in [0.0, 1.0] {
+                assert_eq!(
+                    eq5(p, q).map(f32::to_bits),
+                    Some(float(p, q).to_bits()),
+                    "{p} {q}"
+                );
+            }
+        }
+        // Outside the domain: left to f32.
+        for (p, q) in [
+            (0.0, 0.3),
+            (1.0, 0.3),
+            (0.3, -0.0),
+            (0.3, 1.5),
+            (1e-10, 0.3),
+            (0.3, 1e-10),
+            (f32::NAN, 0.3),
+            (-0.3, 0.3),
+        ] {
+            assert_eq!(eq5(p, q), None, "{p} {q}");
+        }
+    }
+}
