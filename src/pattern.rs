@@ -418,8 +418,26 @@ pub(crate) struct Table<'p> {
 
 impl Table<'_> {
     /// Metres to fixed-point units, rounded and saturated at
-    /// `±FIXED_LIMIT` (NaN becomes 0; callers pass finite values).
-    #[inline]
+    /// `±FIXED_LIMIT` (NaN becomes 0; callers pass finite values). Out of
+    /// line on cores without an FPU (`bayes::SOFT_FLOAT`): a scan calls it
+    /// six times per reading, and each inlined copy is a dozen soft-float
+    /// calls (about 400 bytes of a Cortex-M0's flash in all).
+    #[cfg_attr(
+        any(
+            target_arch = "riscv32",
+            target_arch = "riscv64",
+            all(target_arch = "arm", not(target_abi = "eabihf"))
+        ),
+        inline(never)
+    )]
+    #[cfg_attr(
+        not(any(
+            target_arch = "riscv32",
+            target_arch = "riscv64",
+            all(target_arch = "arm", not(target_abi = "eabihf"))
+        )),
+        inline
+    )]
     pub(crate) fn fixed_point(&self, x: f32) -> i32 {
         let y = x * self.scale;
         let y = if y > -FIXED_LIMIT { y } else { -FIXED_LIMIT };

@@ -43,6 +43,9 @@ use crate::pattern::Table;
 use crate::pose::sincos;
 use crate::{Clamp, Error, Measurement, Pose};
 
+mod float;
+use float::{ceil_index, floor_index, fmax, fmin, gt, le};
+
 /// What one reading did to the map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Update {
@@ -103,19 +106,6 @@ impl<C: Cell> GridViewMut<'_, C> {
         let reading = check(&pattern, self, &sensor, reading)?;
         Ok(apply(&pattern, self, &sensor, reading))
     }
-}
-
-/// `min` and `max` as single `minss` / `maxss`: NaN handling is not needed
-/// here (the scan's inputs are validated) and `f32::min` costs five
-/// instructions on x86.
-#[inline(always)]
-fn fmin(a: f32, b: f32) -> f32 {
-    if a < b { a } else { b }
-}
-
-#[inline(always)]
-fn fmax(a: f32, b: f32) -> f32 {
-    if a > b { a } else { b }
 }
 
 /// A half-plane `nx·dx + ny·dy + off >= 0` in offsets `(dx, dy)` from the
@@ -222,7 +212,7 @@ impl Cut {
         match self.side {
             Side::Lower => *lo = fmax(*lo, b),
             Side::Upper => *hi = fmin(*hi, b),
-            Side::Whole => return b >= 0.0,
+            Side::Whole => return le(0.0, b),
         }
         true
     }
@@ -291,24 +281,6 @@ pub(crate) fn check_cell_size<C: Cell>(
     } else {
         Err(Error::CellSizeMismatch)
     }
-}
-
-/// `floor(f)` as an integer, `f` clamped into `[lo, hi]` first (NaN becomes
-/// `lo`), so the cast is exact. Inline integer arithmetic: `libm::floorf` is
-/// a software routine and this runs twice per run.
-#[inline(always)]
-fn floor_index(f: f32, lo: i32, hi: i32) -> i32 {
-    let f = if f > lo as f32 { f } else { lo as f32 };
-    let f = if f < hi as f32 { f } else { hi as f32 };
-    let t = f as i32;
-    if (t as f32) > f { t - 1 } else { t }
-}
-
-/// `ceil(f)` as an integer, clamped like [`floor_index`] but with NaN
-/// becoming `hi`, so that a NaN range `ceil_index..=floor_index` is empty.
-#[inline(always)]
-fn ceil_index(f: f32, lo: i32, hi: i32) -> i32 {
-    -floor_index(-f, -hi, -lo)
 }
 
 /// One axis of the scan: the grid's x (columns) or y (rows), as seen by a
@@ -514,7 +486,7 @@ impl<'p> Scan<'p> {
         let lf = line as f32;
         let d = self.d0 + lf;
         let chord2 = self.radius2 - d * d;
-        if chord2 <= 0.0 {
+        if le(chord2, 0.0) {
             return None;
         }
         let half = crate::pose::sqrt(chord2);
@@ -528,7 +500,7 @@ impl<'p> Scan<'p> {
         {
             return None;
         }
-        if lo > hi {
+        if gt(lo, hi) {
             return None;
         }
         let len = self.run.len;

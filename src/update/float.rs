@@ -1,0 +1,232 @@
+//! The scan's float comparisons and floors, as integer arithmetic on the
+//! bits on cores without an FPU ([`SOFT_FLOAT`]), where each `f32`
+//! comparison or conversion is otherwise a library call. The results are
+//! those of the `f32` operations, NaN, infinities and signed zeros
+//! included; the tests compare both over every class of value.
+
+use crate::bayes::SOFT_FLOAT;
+
+/// Whether `x` is NaN, from its bits.
+#[inline(always)]
+fn nan(x: u32) -> bool {
+    x & 0x7fff_ffff > 0x7f80_0000
+}
+
+/// The bits of a non-NaN `x` as an `i32` in the order of the values, with
+/// `−0` and `+0` both 0.
+#[inline(always)]
+fn key(x: u32) -> i32 {
+    let b = x as i32;
+    let m = b >> 31;
+    (b ^ (m & 0x7fff_ffff)).wrapping_sub(m)
+}
+
+/// `a > b`.
+#[inline(always)]
+pub(super) fn gt(a: f32, b: f32) -> bool {
+    if SOFT_FLOAT {
+        let (a, b) = (a.to_bits(), b.to_bits());
+        !nan(a) & !nan(b) & (key(a) > key(b))
+    } else {
+        a > b
+    }
+}
+
+/// `a <= b`.
+#[inline(always)]
+pub(super) fn le(a: f32, b: f32) -> bool {
+    if SOFT_FLOAT {
+        let (a, b) = (a.to_bits(), b.to_bits());
+        !nan(a) & !nan(b) & (key(a) <= key(b))
+    } else {
+        a <= b
+    }
+}
+
+/// `min(a, b)` as `if a < b { a } else { b }`: a single `minss` on x86
+/// (`f32::min` costs five instructions there); NaN handling is not needed
+/// here (the scan's inputs are validated), but it is the same on every core.
+#[inline(always)]
+pub(super) fn fmin(a: f32, b: f32) -> f32 {
+    if gt(b, a) { a } else { b }
+}
+
+/// `max(a, b)` as `if a > b { a } else { b }`.
+#[inline(always)]
+pub(super) fn fmax(a: f32, b: f32) -> f32 {
+    if gt(a, b) { a } else { b }
+}
+
+/// `floor(f)` as an integer, clamped into `[lo, hi]` (NaN becomes `lo`);
+/// `|lo|` and `|hi|` below 2^24, so that they are exact in `f32`. With an FPU: clamp in `f32` (so that the
+/// cast is exact), truncate, correct. Without one: from the exponent and
+/// mantissa directly, a few integer instructions instead of five calls.
+#[inline(always)]
+pub(super) fn floor_index(f: f32, lo: i32, hi: i32) -> i32 {
+    if SOFT_FLOAT {
+        floor_bits(f.to_bits(), lo, hi)
+    } else {
+        let f = if f > lo as f32 { f } else { lo as f32 };
+        let f = if f < hi as f32 { f } else { hi as f32 };
+        let t = f as i32;
+        if (t as f32) > f { t - 1 } else { t }
+    }
+}
+
+/// [`floor_index`] on the bits of `f`. Out of line: one copy for the six
+/// uses (inlined, they cost the Cortex-M0 about 700 bytes of flash).
+#[inline(never)]
+fn floor_bits(b: u32, lo: i32, hi: i32) -> i32 {
+    let neg = (b as i32) < 0;
+    let exp = (b >> 23) & 0xff;
+    let v = if nan(b) {
+        return lo;
+    } else if exp >= 127 + 30 {
+        // |f| >= 2^30 (or infinite): beyond either bound.
+        if neg { i32::MIN } else { i32::MAX }
+    } else if exp < 127 {
+        // |f| < 1: floor is 0, or −1 for a negative non-zero value.
+        if neg && b & 0x7fff_ffff != 0 { -1 } else { 0 }
+    } else {
+        let e = exp - 127; // 0..=29
+        let m = (b & 0x7f_ffff) | 0x80_0000;
+        let (whole, frac) = if e >= 23 {
+            (m << (e - 23), 0)
+        } else {
+            (m >> (23 - e), m & ((1 << (23 - e)) - 1))
+        };
+        // whole < 2^30.
+        let whole = whole as i32;
+        if neg {
+            -whole - i32::from(frac != 0)
+        } else {
+            whole
+        }
+    };
+    // As the f32 version: max with lo first, then min with hi.
+    v.max(lo).min(hi)
+}
+
+/// `ceil(f)` as an integer, clamped like [`floor_index`] but with NaN
+/// becoming `hi`, so that a NaN range `ceil_index..=floor_index` is empty.
+#[inline(always)]
+pub(super) fn ceil_index(f: f32, lo: i32, hi: i32) -> i32 {
+    -floor_index(-f, -hi, -lo)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values of every class: zeros, subnormals, small and large normals,
+    /// integers and half-integers, the limits, infinities, NaNs.
+    fn values() -> impl Iterator<Item = f32> {
+        let special = [
+            0.0f32,
+            -0.0,
+            f32::from_bits(1),
+            -f32::from_bits(1),
+            f32::MIN_POSITIVE,
+            0.5,
+            -0.5,
+            0.999_999_94,
+            1.0,
+            -1.0,
+            1.5,
+            -1.5,
+            2.0,
+            -2.0,
+            3.0,
+            -3.0,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            16_777_215.0,
+            -16_777_217.0,
+            1.0e7,
+            -1.0e7,
+            1_073_741_824.0,
+            -1_073_741_824.0,
+            1.0e20,
+            -1.0e20,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            f32::from_bits(0x7fc0_0001),
+        ];
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let random = (0..200_000).map(move |k| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let bits = (s >> 32) as u32;
+            if k % 2 == 0 {
+                f32::from_bits(bits)
+            } else {
+                // Mostly the magnitudes a scan sees: ±2^24 cells.
+                (bits as i32 as f32) / 256.0
+            }
+        });
+        special.into_iter().chain(random)
+    }
+
+    #[test]
+    fn comparisons_are_the_f32_ones() {
+        let vals: [f32; 64] = {
+            let mut v = values();
+            core::array::from_fn(|_| v.next().unwrap_or(0.0))
+        };
+        let check = |a: f32, b: f32| {
+            let (x, y) = (a.to_bits(), b.to_bits());
+            let sgt = !nan(x) & !nan(y) & (key(x) > key(y));
+            let sle = !nan(x) & !nan(y) & (key(x) <= key(y));
+            assert_eq!(sgt, a > b, "{a} > {b}");
+            assert_eq!(sle, a <= b, "{a} <= {b}");
+        };
+        for &a in &vals {
+            for &b in &vals {
+                check(a, b);
+            }
+        }
+        let mut prev = 0.0f32;
+        for a in values() {
+            check(a, prev);
+            check(prev, a);
+            check(a, 0.0);
+            check(a, -0.0);
+            prev = a;
+        }
+    }
+
+    #[test]
+    fn floors_are_the_f32_ones() {
+        let float = |f: f32, lo: i32, hi: i32| {
+            let f = if f > lo as f32 { f } else { lo as f32 };
+            let f = if f < hi as f32 { f } else { hi as f32 };
+            let t = f as i32;
+            if (t as f32) > f { t - 1 } else { t }
+        };
+        let bounds = [
+            (-100, 100),
+            (-1, 0),
+            (0, 0),
+            (5, 7),
+            (-10_262_144, 10_262_144),
+            (-16_000_000, -3),
+        ];
+        for f in values() {
+            for (lo, hi) in bounds {
+                assert_eq!(
+                    floor_bits(f.to_bits(), lo, hi),
+                    float(f, lo, hi),
+                    "floor {f} in [{lo}, {hi}]"
+                );
+                let c = -floor_bits((-f).to_bits(), -hi, -lo);
+                assert_eq!(c, -float(-f, -hi, -lo), "ceil {f} in [{lo}, {hi}]");
+            }
+        }
+    }
+}
