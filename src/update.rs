@@ -44,7 +44,7 @@ use crate::pose::sincos;
 use crate::{Clamp, Error, Measurement, Pose};
 
 mod float;
-use float::{ceil_index, floor_index, fmax, fmin, gt, le};
+use float::{ceil_index, floor_index, fmax, fmin, gt, le, wide_mul};
 
 /// What one reading did to the map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -454,8 +454,7 @@ impl<'p> Scan<'p> {
             Cut::new(&HalfPlane::new((hs, -mirror * hc), t, rot), line0),
             Cut::new(&HalfPlane::new((1.0, 0.0), t, rot), line0),
         ];
-        let step2 = i64::from(run.step.0) * i64::from(run.step.0)
-            + i64::from(run.step.1) * i64::from(run.step.1);
+        let step2 = wide_mul(run.step.0, run.step.0) + wide_mul(run.step.1, run.step.1);
         let scan = Scan {
             step2,
             table,
@@ -551,12 +550,12 @@ impl<'p> Scan<'p> {
     #[inline(always)]
     fn walk(&self, start: (i32, i32)) -> Walk {
         let (du, dv) = self.run.step;
-        let (u0, v0) = (i64::from(start.0), i64::from(start.1));
+        let (u0, v0) = start;
         Walk {
             at: self.table.biased(start),
             // Dc² of the cell and its forward difference Dc²(m+1) − Dc²(m).
-            d2: u0 * u0 + v0 * v0,
-            e: 2 * (u0 * i64::from(du) + v0 * i64::from(dv)) + self.step2,
+            d2: wide_mul(u0, u0) + wide_mul(v0, v0),
+            e: 2 * (wide_mul(u0, du) + wide_mul(v0, dv)) + self.step2,
         }
     }
 

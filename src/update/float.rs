@@ -107,6 +107,39 @@ fn floor_bits(b: u32, lo: i32, hi: i32) -> i32 {
     v.max(lo).min(hi)
 }
 
+/// `a · b` exactly, as `i64`: on an ARMv6-M core (Cortex-M0/M0+/M1), which
+/// has no 32 × 32 → 64-bit multiply, from four 16 × 16-bit products
+/// instead of a call to the 64 × 64-bit library routine; elsewhere the
+/// plain product (one instruction, or `mul` and `mulh` on RISC-V). ARMv6-M
+/// is recognised as the Arm profile without 32-bit atomics (Rust has no
+/// `cfg` for Arm architecture versions).
+#[inline(always)]
+pub(super) fn wide_mul(a: i32, b: i32) -> i64 {
+    if cfg!(all(target_arch = "arm", not(target_has_atomic = "32"))) {
+        wide_mul_halves(a, b)
+    } else {
+        i64::from(a) * i64::from(b)
+    }
+}
+
+/// [`wide_mul`] from 16-bit halves of the magnitudes. Out of line: one
+/// copy for the update's ten uses (inlined, 400 bytes of a Cortex-M0's
+/// flash).
+#[inline(never)]
+fn wide_mul_halves(a: i32, b: i32) -> i64 {
+    let (x, y) = (a.unsigned_abs(), b.unsigned_abs());
+    let (x0, x1) = (x & 0xffff, x >> 16);
+    let (y0, y1) = (y & 0xffff, y >> 16);
+    // x1, y1 <= 2^15: the middle sum stays below 2^32.
+    let mid = u64::from(x0 * y1 + x1 * y0);
+    let p = (u64::from(x1 * y1) << 32) + (mid << 16) + u64::from(x0 * y0);
+    if (a ^ b) < 0 {
+        (p as i64).wrapping_neg()
+    } else {
+        p as i64
+    }
+}
+
 /// `ceil(f)` as an integer, clamped like [`floor_index`] but with NaN
 /// becoming `hi`, so that a NaN range `ceil_index..=floor_index` is empty.
 #[inline(always)]
@@ -198,6 +231,44 @@ mod tests {
             check(a, 0.0);
             check(a, -0.0);
             prev = a;
+        }
+    }
+
+    #[test]
+    fn wide_products_are_exact() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let edge = [
+            0,
+            1,
+            -1,
+            65_535,
+            65_536,
+            -65_536,
+            i32::MAX,
+            i32::MIN,
+            i32::MIN + 1,
+            1 << 29,
+        ];
+        for &a in &edge {
+            for &b in &edge {
+                assert_eq!(
+                    wide_mul_halves(a, b),
+                    i64::from(a) * i64::from(b),
+                    "{a} * {b}"
+                );
+            }
+        }
+        for _ in 0..1_000_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let (a, b) = ((s >> 32) as i32, s as i32);
+            assert_eq!(
+                wide_mul_halves(a, b),
+                i64::from(a) * i64::from(b),
+                "{a} * {b}"
+            );
+            assert_eq!(wide_mul(a, b), i64::from(a) * i64::from(b));
         }
     }
 
