@@ -201,6 +201,15 @@ mod tests {
         f32::from_bits(x)
     }
 
+    /// Every pair of edge values, then `n` random pairs in the domain.
+    fn pairs(seed: u64, n: usize) -> impl Iterator<Item = (u32, u32)> {
+        let edge: [u32; 15] = core::array::from_fn(|k| edges().nth(k).unwrap_or(ONE - 1));
+        let mut rng = Rng(seed);
+        let n_edges = edge.len();
+        let all_edges = (0..n_edges * n_edges).map(move |k| (edge[k / n_edges], edge[k % n_edges]));
+        all_edges.chain((0..n).map(move |_| (rng.unit(), rng.unit())))
+    }
+
     #[test]
     fn one_minus_is_the_f32_subtraction() {
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
@@ -212,14 +221,7 @@ mod tests {
 
     #[test]
     fn mul_and_add_are_the_f32_operations() {
-        let mut rng = Rng(0x0123_4567_89ab_cdef);
-        let edge: [u32; 15] = core::array::from_fn(|k| edges().nth(k).unwrap_or(ONE - 1));
-        for k in 0..1_500_000 {
-            let (x, y) = if k < edge.len() * edge.len() {
-                (edge[k / edge.len()], edge[k % edge.len()])
-            } else {
-                (rng.unit(), rng.unit())
-            };
+        for (x, y) in pairs(0x0123_4567_89ab_cdef, 1_500_000) {
             assert_eq!(mul(x, y), (f(x) * f(y)).to_bits(), "{} * {}", f(x), f(y));
             assert_eq!(add(x, y), (f(x) + f(y)).to_bits(), "{} + {}", f(x), f(y));
         }
@@ -240,14 +242,7 @@ mod tests {
             let b = (1.0 - p) * (1.0 - q);
             a / (a + b)
         };
-        let mut rng = Rng(0xdead_beef_cafe_f00d);
-        let edge: [u32; 15] = core::array::from_fn(|k| edges().nth(k).unwrap_or(ONE - 1));
-        for k in 0..1_000_000 {
-            let (p, q) = if k < edge.len() * edge.len() {
-                (edge[k / edge.len()], edge[k % edge.len()])
-            } else {
-                (rng.unit(), rng.unit())
-            };
+        for (p, q) in pairs(0xdead_beef_cafe_f00d, 1_000_000) {
             let (p, q) = (f(p), f(q));
             assert_eq!(
                 eq5(p, q).map(f32::to_bits),
