@@ -317,10 +317,12 @@ impl Clamp {
 
 /// Whether this target computes `f32` in software (Cortex-M0/M0+/M3 and
 /// soft-float Arm, RISC-V): there the update loop compares probabilities
-/// as integers (see [`Clamp::clamp_bits`]), which gives the same results as
-/// the float comparisons at a fraction of a soft-float call. (A RISC-V core
-/// with the F extension takes this path too; it is only slower, not
-/// different.)
+/// as integers (see [`Clamp::clamp_bits`]), Eq. 5 runs through integer
+/// routines for probabilities (`soft`), and the scan compares and floors
+/// its floats on their bits (`update::float`): the same results as the
+/// `f32` operations, bit for bit, at a fraction of the soft-float calls.
+/// (A RISC-V core with the F extension takes this path too; it is only
+/// slower, not different.)
 pub(crate) const SOFT_FLOAT: bool = cfg!(any(
     target_arch = "riscv32",
     target_arch = "riscv64",

@@ -421,7 +421,7 @@ impl Table<'_> {
     /// `±FIXED_LIMIT` (NaN becomes 0; callers pass finite values). Out of
     /// line on cores without an FPU (`bayes::SOFT_FLOAT`): a scan calls it
     /// six times per reading, and each inlined copy is a dozen soft-float
-    /// calls (about 400 bytes of a Cortex-M0's flash in all).
+    /// calls (about 490 bytes of a Cortex-M0's flash in all).
     #[cfg_attr(
         any(
             target_arch = "riscv32",
