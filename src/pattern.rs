@@ -422,28 +422,13 @@ impl Table<'_> {
     /// line on cores without an FPU (`bayes::SOFT_FLOAT`): a scan calls it
     /// six times per reading, and each inlined copy is a dozen soft-float
     /// calls (about 490 bytes of a Cortex-M0's flash in all).
-    #[cfg_attr(
-        any(
-            target_arch = "riscv32",
-            target_arch = "riscv64",
-            all(target_arch = "arm", not(target_abi = "eabihf"))
-        ),
-        inline(never)
-    )]
-    #[cfg_attr(
-        not(any(
-            target_arch = "riscv32",
-            target_arch = "riscv64",
-            all(target_arch = "arm", not(target_abi = "eabihf"))
-        )),
-        inline
-    )]
+    #[inline]
     pub(crate) fn fixed_point(&self, x: f32) -> i32 {
-        let y = x * self.scale;
-        let y = if y > -FIXED_LIMIT { y } else { -FIXED_LIMIT };
-        let y = if y < FIXED_LIMIT { y } else { FIXED_LIMIT };
-        // Round half away from zero; the bounds keep the cast exact.
-        (y + if y < 0.0 { -0.5 } else { 0.5 }) as i32
+        if crate::bayes::SOFT_FLOAT {
+            fixed_point_outlined(self.scale, x)
+        } else {
+            to_fixed_point(self.scale, x)
+        }
     }
 
     /// The index of the lattice entry nearest sensor-frame point `(u, v)`
@@ -498,6 +483,23 @@ impl Table<'_> {
         let (bu, bv) = self.biased((u, v));
         self.lookup_biased(bu, bv)
     }
+}
+
+/// `x · scale`, rounded half away from zero and saturated at
+/// `±FIXED_LIMIT`: [`Table::fixed_point`].
+#[inline(always)]
+fn to_fixed_point(scale: f32, x: f32) -> i32 {
+    let y = x * scale;
+    let y = if y > -FIXED_LIMIT { y } else { -FIXED_LIMIT };
+    let y = if y < FIXED_LIMIT { y } else { FIXED_LIMIT };
+    // Round half away from zero; the bounds keep the cast exact.
+    (y + if y < 0.0 { -0.5 } else { 0.5 }) as i32
+}
+
+/// [`to_fixed_point`], one out-of-line copy (see [`Table::fixed_point`]).
+#[inline(never)]
+fn fixed_point_outlined(scale: f32, x: f32) -> i32 {
+    to_fixed_point(scale, x)
 }
 
 /// A sensor occupancy pattern in a fixed buffer of `N` entries

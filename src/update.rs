@@ -201,9 +201,7 @@ impl Cut {
             c1: -k * plane.ny * cs,
         }
     }
-}
 
-impl Cut {
     /// Narrow the run interval `[lo, hi]` on line `lf` (the line number);
     /// `false` if the line misses the half-plane altogether.
     #[inline(always)]

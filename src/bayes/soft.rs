@@ -47,7 +47,7 @@ fn pack(e: u32, m: u32, above: bool, tie: bool) -> u32 {
 /// line, like [`one_minus`]: Eq. 5 calls each twice, and one copy keeps the
 /// Cortex-M0's flash within its goal.
 #[inline(never)]
-pub(crate) fn mul(x: u32, y: u32) -> u32 {
+fn mul(x: u32, y: u32) -> u32 {
     let (ex, mx) = parts(x);
     let (ey, my) = parts(y);
     let (xh, xl) = (mx >> 12, mx & 0xfff);
@@ -72,7 +72,7 @@ pub(crate) fn mul(x: u32, y: u32) -> u32 {
 /// `x + y` for positive normal `x`, `y` (sum below 2^128): the smaller
 /// aligned to the larger with three extra bits (guard, round, sticky).
 #[inline(always)]
-pub(crate) fn add(x: u32, y: u32) -> u32 {
+fn add(x: u32, y: u32) -> u32 {
     let (x, y) = if x >= y { (x, y) } else { (y, x) };
     let (ex, mx) = parts(x);
     let (ey, my) = parts(y);
@@ -99,7 +99,7 @@ pub(crate) fn add(x: u32, y: u32) -> u32 {
 /// `1 − x` for `x` in `[2^-30, 1)`: exact for `x >= 0.5` (Sterbenz), one
 /// rounding otherwise (the result then lies in `(0.5, 1]`).
 #[inline(never)]
-pub(crate) fn one_minus(x: u32) -> u32 {
+fn one_minus(x: u32) -> u32 {
     let (ex, mx) = parts(x);
     if ex == 126 {
         // x in [0.5, 1): 1 − x = (2^24 − mx)·2^-24, exactly; normalise.

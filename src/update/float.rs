@@ -1,8 +1,9 @@
 //! The scan's float comparisons and floors, as integer arithmetic on the
 //! bits on cores without an FPU ([`SOFT_FLOAT`]), where each `f32`
-//! comparison or conversion is otherwise a library call. The results are
-//! those of the `f32` operations, NaN, infinities and signed zeros
-//! included; the tests compare both over every class of value.
+//! comparison or conversion is otherwise a library call, and its 32 × 32 →
+//! 64-bit products on ARMv6-M. The results are those of the `f32` (and
+//! `i64`) operations, NaN, infinities and signed zeros included; the tests
+//! compare both over every class of value.
 
 use crate::bayes::SOFT_FLOAT;
 
@@ -21,12 +22,23 @@ fn key(x: u32) -> i32 {
     (b ^ (m & 0x7fff_ffff)).wrapping_sub(m)
 }
 
+/// `a > b` on the bits: false if either is NaN, else by the order keys.
+#[inline(always)]
+fn gt_bits(a: u32, b: u32) -> bool {
+    !nan(a) & !nan(b) & (key(a) > key(b))
+}
+
+/// `a <= b` on the bits, likewise.
+#[inline(always)]
+fn le_bits(a: u32, b: u32) -> bool {
+    !nan(a) & !nan(b) & (key(a) <= key(b))
+}
+
 /// `a > b`.
 #[inline(always)]
 pub(super) fn gt(a: f32, b: f32) -> bool {
     if SOFT_FLOAT {
-        let (a, b) = (a.to_bits(), b.to_bits());
-        !nan(a) & !nan(b) & (key(a) > key(b))
+        gt_bits(a.to_bits(), b.to_bits())
     } else {
         a > b
     }
@@ -36,8 +48,7 @@ pub(super) fn gt(a: f32, b: f32) -> bool {
 #[inline(always)]
 pub(super) fn le(a: f32, b: f32) -> bool {
     if SOFT_FLOAT {
-        let (a, b) = (a.to_bits(), b.to_bits());
-        !nan(a) & !nan(b) & (key(a) <= key(b))
+        le_bits(a.to_bits(), b.to_bits())
     } else {
         a <= b
     }
@@ -58,19 +69,26 @@ pub(super) fn fmax(a: f32, b: f32) -> f32 {
 }
 
 /// `floor(f)` as an integer, clamped into `[lo, hi]` (NaN becomes `lo`);
-/// `|lo|` and `|hi|` below 2^24, so that they are exact in `f32`. With an FPU: clamp in `f32` (so that the
-/// cast is exact), truncate, correct. Without one: from the exponent and
-/// mantissa directly, a few integer instructions instead of five calls.
+/// `|lo|` and `|hi|` below 2^24, so that they are exact in `f32`. With an
+/// FPU: clamp in `f32` (so that the cast is exact), truncate, correct.
+/// Without one: from the exponent and mantissa directly, a few integer
+/// instructions instead of five calls.
 #[inline(always)]
 pub(super) fn floor_index(f: f32, lo: i32, hi: i32) -> i32 {
     if SOFT_FLOAT {
         floor_bits(f.to_bits(), lo, hi)
     } else {
-        let f = if f > lo as f32 { f } else { lo as f32 };
-        let f = if f < hi as f32 { f } else { hi as f32 };
-        let t = f as i32;
-        if (t as f32) > f { t - 1 } else { t }
+        floor_f32(f, lo, hi)
     }
+}
+
+/// [`floor_index`] in `f32`.
+#[inline(always)]
+fn floor_f32(f: f32, lo: i32, hi: i32) -> i32 {
+    let f = if f > lo as f32 { f } else { lo as f32 };
+    let f = if f < hi as f32 { f } else { hi as f32 };
+    let t = f as i32;
+    if (t as f32) > f { t - 1 } else { t }
 }
 
 /// [`floor_index`] on the bits of `f`. Out of line: one copy for the six
@@ -80,7 +98,7 @@ fn floor_bits(b: u32, lo: i32, hi: i32) -> i32 {
     let neg = (b as i32) < 0;
     let exp = (b >> 23) & 0xff;
     let v = if nan(b) {
-        return lo;
+        lo
     } else if exp >= 127 + 30 {
         // |f| >= 2^30 (or infinite): beyond either bound.
         if neg { i32::MIN } else { i32::MAX }
@@ -151,6 +169,16 @@ pub(super) fn ceil_index(f: f32, lo: i32, hi: i32) -> i32 {
 mod tests {
     use super::*;
 
+    /// xorshift64: a deterministic stream.
+    fn stream(mut s: u64) -> impl Iterator<Item = u64> {
+        core::iter::repeat_with(move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        })
+    }
+
     /// Values of every class: zeros, subnormals, small and large normals,
     /// integers and half-integers, the limits, infinities, NaNs.
     fn values() -> impl Iterator<Item = f32> {
@@ -190,19 +218,18 @@ mod tests {
             -f32::NAN,
             f32::from_bits(0x7fc0_0001),
         ];
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let random = (0..200_000).map(move |k| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            let bits = (s >> 32) as u32;
-            if k % 2 == 0 {
-                f32::from_bits(bits)
-            } else {
-                // Mostly the magnitudes a scan sees: ±2^24 cells.
-                (bits as i32 as f32) / 256.0
-            }
-        });
+        let random = stream(0x2545_f491_4f6c_dd1d)
+            .take(200_000)
+            .enumerate()
+            .map(|(k, s)| {
+                let bits = (s >> 32) as u32;
+                if k % 2 == 0 {
+                    f32::from_bits(bits)
+                } else {
+                    // Mostly the magnitudes a scan sees: ±2^24 cells.
+                    (bits as i32 as f32) / 256.0
+                }
+            });
         special.into_iter().chain(random)
     }
 
@@ -214,10 +241,8 @@ mod tests {
         };
         let check = |a: f32, b: f32| {
             let (x, y) = (a.to_bits(), b.to_bits());
-            let sgt = !nan(x) & !nan(y) & (key(x) > key(y));
-            let sle = !nan(x) & !nan(y) & (key(x) <= key(y));
-            assert_eq!(sgt, a > b, "{a} > {b}");
-            assert_eq!(sle, a <= b, "{a} <= {b}");
+            assert_eq!(gt_bits(x, y), a > b, "{a} > {b}");
+            assert_eq!(le_bits(x, y), a <= b, "{a} <= {b}");
         };
         for &a in &vals {
             for &b in &vals {
@@ -236,7 +261,6 @@ mod tests {
 
     #[test]
     fn wide_products_are_exact() {
-        let mut s = 0x2545_f491_4f6c_dd1du64;
         let edge = [
             0,
             1,
@@ -258,10 +282,7 @@ mod tests {
                 );
             }
         }
-        for _ in 0..1_000_000 {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
+        for s in stream(0x9e37_79b9_7f4a_7c15).take(1_000_000) {
             let (a, b) = ((s >> 32) as i32, s as i32);
             assert_eq!(
                 wide_mul_halves(a, b),
@@ -274,13 +295,11 @@ mod tests {
 
     #[test]
     fn floors_are_the_f32_ones() {
-        let float = |f: f32, lo: i32, hi: i32| {
-            let f = if f > lo as f32 { f } else { lo as f32 };
-            let f = if f < hi as f32 { f } else { hi as f32 };
-            let t = f as i32;
-            if (t as f32) > f { t - 1 } else { t }
-        };
+        let float = floor_f32;
+        // (7, 5): bounds the wrong way round, as f32 clamps them (max
+        // first, then min), NaN included.
         let bounds = [
+            (7, 5),
             (-100, 100),
             (-1, 0),
             (0, 0),
