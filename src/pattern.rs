@@ -489,7 +489,10 @@ impl Table<'_> {
 /// `±FIXED_LIMIT`: [`Table::fixed_point`].
 #[inline(always)]
 fn to_fixed_point(scale: f32, x: f32) -> i32 {
-    let y = x * scale;
+    // The product through `bayes::mul` (the same bits as `*`): on a
+    // soft-float Arm core a leaf routine, so this out-of-line copy's frame
+    // does not add to the library multiply's three calls.
+    let y = crate::bayes::mul(x, scale);
     let y = if y > -FIXED_LIMIT { y } else { -FIXED_LIMIT };
     let y = if y < FIXED_LIMIT { y } else { FIXED_LIMIT };
     // Round half away from zero; the bounds keep the cast exact.

@@ -26,15 +26,27 @@ pub fn sincos(x: f32) -> (f32, f32) {
     const P1: f32 = 1.570_312_5;
     const P2: f32 = 4.837_513e-4;
     const P3: f32 = 7.549_79e-8;
-    let kf = x * FRAC_2_PI;
+    // Every product through `bayes::mul` (the same bits as `*`; on a
+    // soft-float Arm core a leaf routine, which keeps this function's frame
+    // off the deepest stack of a rig cycle).
+    use crate::bayes::mul;
+    let kf = mul(x, FRAC_2_PI);
     // Round half away from zero; |kf| <= 5216, so the cast is exact.
     let k = (kf + if kf < 0.0 { -0.5 } else { 0.5 }) as i32;
     let kf = k as f32;
-    let r = ((x - kf * P1) - kf * P2) - kf * P3;
-    let r2 = r * r;
-    let s = r + r * r2 * (-1.666_665_5e-1 + r2 * (8.332_161e-3 + r2 * -1.951_529_6e-4));
-    let c =
-        1.0 - 0.5 * r2 + r2 * r2 * (4.166_664_6e-2 + r2 * (-1.388_731_6e-3 + r2 * 2.443_315_7e-5));
+    let r = ((x - mul(kf, P1)) - mul(kf, P2)) - mul(kf, P3);
+    let r2 = mul(r, r);
+    // r + r·r2·(S1 + r2·(S2 + r2·S3)) and 1 − r2/2 + r2²·(C1 + r2·(C2 + r2·C3)),
+    // evaluated in that order.
+    let s = r + mul(
+        mul(r, r2),
+        -1.666_665_5e-1 + mul(r2, 8.332_161e-3 + mul(r2, -1.951_529_6e-4)),
+    );
+    let c = (1.0 - mul(0.5, r2))
+        + mul(
+            mul(r2, r2),
+            4.166_664_6e-2 + mul(r2, -1.388_731_6e-3 + mul(r2, 2.443_315_7e-5)),
+        );
     let clip = |v: f32| {
         if v > 1.0 {
             1.0
@@ -131,15 +143,17 @@ fn rem_tau(x: f32) -> f32 {
     let a = x.abs();
     let mut t = TAU;
     // `t * 2.0` overflows to infinity before passing `a`: the loop ends.
-    while t * 2.0 <= a {
-        t *= 2.0;
+    // Products through `bayes::mul`, as in `sincos`.
+    use crate::bayes::mul;
+    while mul(t, 2.0) <= a {
+        t = mul(t, 2.0);
     }
     let mut r = a;
     while t >= TAU {
         if r >= t {
             r -= t;
         }
-        t *= 0.5;
+        t = mul(t, 0.5);
     }
     if x < 0.0 { -r } else { r }
 }

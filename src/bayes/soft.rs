@@ -50,6 +50,18 @@ fn pack(e: u32, m: u32, above: bool, tie: bool) -> u32 {
 fn mul(x: u32, y: u32) -> u32 {
     let (ex, mx) = parts(x);
     let (ey, my) = parts(y);
+    let (carry, m, rest, half) = product(mx, my);
+    pack(ex + ey - 127 + carry, m, rest > half, rest == half)
+}
+
+/// The product of two 24-bit mantissas (implicit bits set) as a 24-bit
+/// mantissa `m` (implicit bit set), the part below it (`rest`, compared with
+/// `half` to round) and `carry`, 1 if the product is in `[2^47, 2^48)` (the
+/// exponent goes up by one) and 0 if it is in `[2^46, 2^47)`. From four
+/// 12 × 12-bit products, so that no 64-bit multiplication (a library call
+/// on a Cortex-M0) is needed.
+#[inline(always)]
+fn product(mx: u32, my: u32) -> (u32, u32, u32, u32) {
     let (xh, xl) = (mx >> 12, mx & 0xfff);
     let (yh, yl) = (my >> 12, my & 0xfff);
     let mid = xh * yl + xl * yh; // < 2^25
@@ -59,14 +71,71 @@ fn mul(x: u32, y: u32) -> u32 {
     let low = low & 0xff_ffff;
     if hi >= HIDDEN {
         // Product in [2^47, 2^48): the mantissa is hi, the rest low.
-        let half = 1 << 23;
-        pack(ex + ey - 126, hi, low > half, low == half)
+        (1, hi, low, 1 << 23)
     } else {
-        let m = (hi << 1) | (low >> 23);
-        let rest = low & 0x7f_ffff;
-        let half = 1 << 22;
-        pack(ex + ey - 127, m, rest > half, rest == half)
+        (0, (hi << 1) | (low >> 23), low & 0x7f_ffff, 1 << 22)
     }
+}
+
+/// `x · y` for any `f32` bits: IEEE 754 single-precision multiplication,
+/// rounded to nearest, ties to even, subnormals, zeros, infinities and NaN
+/// included (a NaN operand comes back quieted, `∞ · 0` is the default NaN).
+/// A leaf routine: no 64-bit multiplication, no call, so its stack is its
+/// own frame alone where the library's goes three calls deep (the point on
+/// a Cortex-M0, see `crate::bayes::mul`).
+#[inline(never)]
+pub(crate) fn mul_any(x: u32, y: u32) -> u32 {
+    let sign = (x ^ y) & 0x8000_0000;
+    let (ax, ay) = (x & 0x7fff_ffff, y & 0x7fff_ffff);
+    let inf = 0x7f80_0000;
+    if ax >= inf || ay >= inf {
+        return if ax > inf {
+            x | 0x0040_0000
+        } else if ay > inf {
+            y | 0x0040_0000
+        } else if ax == 0 || ay == 0 {
+            0x7fc0_0000
+        } else {
+            sign | inf
+        };
+    }
+    if ax == 0 || ay == 0 {
+        return sign;
+    }
+    // Exponents (of the normalised mantissas, so below 1 for subnormals)
+    // and 24-bit mantissas with the top bit set.
+    let unpack = |a: u32| {
+        let e = (a >> 23) as i32;
+        if e == 0 {
+            let s = a.leading_zeros() - 8;
+            (1 - s as i32, a << s)
+        } else {
+            (e, (a & (HIDDEN - 1)) | HIDDEN)
+        }
+    };
+    let (ex, mx) = unpack(ax);
+    let (ey, my) = unpack(ay);
+    let (carry, m, rest, half) = product(mx, my);
+    let e = ex + ey - 127 + carry as i32;
+    if e >= 255 {
+        return sign | inf;
+    }
+    if e >= 1 {
+        // A carry out of the rounding reaches the infinity's bits, as it
+        // should.
+        return sign | pack(e as u32, m, rest > half, rest == half);
+    }
+    // Subnormal (or zero): the mantissa moves right by 1 − e more bits.
+    let shift = (1 - e) as u32;
+    if shift >= 25 {
+        // Below half the least subnormal (m < 2^24 <= 2^(shift − 1)).
+        return sign;
+    }
+    let lost = m & ((1 << shift) - 1);
+    let mid = 1 << (shift - 1);
+    let above = lost > mid || (lost == mid && rest != 0);
+    let tie = lost == mid && rest == 0;
+    sign | pack(0, m >> shift, above, tie)
 }
 
 /// `x + y` for positive normal `x`, `y` (sum below 2^128): the smaller
@@ -124,32 +193,57 @@ fn one_minus(x: u32) -> u32 {
 
 /// Eq. 5, `p·q / (p·q + (1 − p)(1 − q))`, as `f32` arithmetic computes it,
 /// for `p` in `[2^-30, 1)` and `q` in `[2^-30, 1)` or exactly 0 or 1;
-/// `None` outside that domain. Out of line: one copy serves the update
-/// loop and the merge, and its registers are its own.
-#[inline(never)]
+/// `None` outside that domain. The terms come from one out-of-line routine
+/// (one copy serves the update loop and the merge); the division is the
+/// library's, called from the caller's frame. Called from [`terms`]
+/// instead, the division's three calls (100 bytes of a Cortex-M0's stack)
+/// would hang below `terms`' own 32-byte frame, at the deepest point of a
+/// rig cycle.
+#[inline(always)]
 pub(crate) fn eq5(p: f32, q: f32) -> Option<f32> {
-    let (p, q) = (p.to_bits(), q.to_bits());
+    let t = terms(p.to_bits(), q.to_bits());
+    let (num, den) = (t as u32, (t >> 32) as u32);
+    if den != 0 {
+        // The division stays with the library: its reciprocal iteration is
+        // cheaper than restoring division (measured on the Cortex-M0:
+        // 463,011 instructions per rig cycle against 488,297 with a 24-step
+        // loop).
+        Some(f32::from_bits(num) / f32::from_bits(den))
+    } else if num != OUTSIDE {
+        Some(f32::from_bits(num))
+    } else {
+        None
+    }
+}
+
+/// What [`terms`] returns outside Eq. 5's domain (a NaN's bits: no result).
+const OUTSIDE: u32 = u32::MAX;
+
+/// Eq. 5's numerator `p·q` and denominator `p·q + (1 − p)(1 − q)` as the
+/// bits `den << 32 | num`, both rounded as `f32` rounds them; for `q` of 0
+/// or 1 the exact result as `num` with `den` 0, and outside the domain
+/// `OUTSIDE` with `den` 0. A `u64` comes back in two registers, where a
+/// pair would go through memory.
+#[inline(never)]
+fn terms(p: u32, q: u32) -> u64 {
     let normal = |x: u32| (MIN_EXP << 23..ONE).contains(&x);
     if !normal(p) {
-        return None;
+        return u64::from(OUTSIDE);
     }
     if q == 0 {
         // 0 / (0 + (1 − p)): +0.
-        return Some(0.0);
+        return 0;
     }
     if q == ONE {
         // p / (p + 0): exactly 1.
-        return Some(1.0);
+        return u64::from(ONE);
     }
     if !normal(q) {
-        return None;
+        return u64::from(OUTSIDE);
     }
     let a = mul(p, q);
     let b = mul(one_minus(p), one_minus(q));
-    // The division stays with the library: its reciprocal iteration is
-    // cheaper than restoring division (measured on the Cortex-M0: 463,011
-    // instructions per rig cycle against 488,297 with a 24-step loop).
-    Some(f32::from_bits(a) / f32::from_bits(add(a, b)))
+    (u64::from(add(a, b)) << 32) | u64::from(a)
 }
 
 #[cfg(test)]
@@ -232,6 +326,74 @@ mod tests {
             (0x3f00_0000, 0x3f00_0000),
         ] {
             assert_eq!(add(x, y), (f(x) + f(y)).to_bits());
+        }
+    }
+
+    /// `mul_any` against the host's multiplication: every pair of special
+    /// values (zeros, subnormals, the normal range's ends, infinities, NaN),
+    /// then random bit patterns of every class, then random pairs whose
+    /// product lands around the subnormal range and around overflow, where
+    /// the rounding is hardest.
+    #[test]
+    fn mul_any_is_the_f32_multiplication() {
+        let check = |x: u32, y: u32| {
+            let (got, want) = (f(mul_any(x, y)), f(x) * f(y));
+            if want.is_nan() {
+                assert!(got.is_nan(), "{:e} * {:e}: {got:e}", f(x), f(y));
+            } else {
+                assert_eq!(got.to_bits(), want.to_bits(), "{:e} * {:e}", f(x), f(y));
+            }
+        };
+        let special = [
+            0u32,
+            1,
+            2,
+            3,
+            0x7f_ffff,
+            0x40_0000,
+            0x80_0000,
+            0x80_0001,
+            0x7f7f_ffff,
+            0x7f00_0000,
+            0x7f80_0000,
+            0x7fc0_0000,
+            0x7f80_0001,
+            ONE,
+            ONE - 1,
+            0x3f00_0000,
+            0x3400_0000,
+            0x0c00_0000,
+            0x3fc0_0000,
+        ];
+        for &x in &special {
+            for &y in &special {
+                for s in [0, 0x8000_0000] {
+                    check(x ^ s, y);
+                    check(x, y ^ s);
+                }
+            }
+        }
+        // A NaN operand comes back quieted, payload and sign kept (what
+        // x86 and compiler-builtins do; other hosts may differ, so the
+        // comparison above only asks for a NaN).
+        assert_eq!(mul_any(0x7f80_0001, ONE), 0x7fc0_0001);
+        assert_eq!(mul_any(ONE, 0xff80_0005), 0xffc0_0005);
+        let mut rng = Rng(0x5851_f42d_4c95_7f2d);
+        for _ in 0..2_000_000 {
+            check(rng.next(), rng.next());
+        }
+        // Exponent fields summing to about 127 ± 25 (products near the
+        // least normal and below it) and to about 127 + 254 (near overflow).
+        for target in [127 - 24, 127, 127 + 1, 127 + 253, 127 + 254] {
+            for _ in 0..500_000 {
+                let (a, b) = (rng.next(), rng.next());
+                let ex = 1 + (a >> 23) % 254;
+                let ey = (target as u32).saturating_sub(ex).clamp(0, 254) + (b >> 30);
+                let ey = ey.min(254);
+                let x = (a & 0x807f_ffff) | (ex << 23);
+                let y = (b & 0x807f_ffff) | (ey << 23);
+                check(x, y);
+            }
         }
     }
 
