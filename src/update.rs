@@ -29,8 +29,10 @@
 //! obstacle arc where the echo put it whatever the sensor's heading, and the
 //! interpolation error confined to the cone's edges.
 //!
-//! Cells that would be changed but lie outside the map are skipped and
-//! counted in [`Update::off_map`].
+//! Cells of the region that lie outside the map are skipped, and counted
+//! in [`Update::off_map`] by the length of each run's off-map part: the
+//! off-map part of a cone costs nothing per cell (a count of the cells it
+//! would have changed would have to walk them).
 
 use crate::bayes::{carries_evidence, max_nonnegative};
 use crate::cell::{Cell, fuse_evidence};
@@ -52,10 +54,14 @@ pub struct Update {
     /// Cells of the map that the reading changed the evidence of (free or
     /// occupied, inside the cone).
     pub updated: usize,
-    /// Cells the reading would have changed but that lie off the map. Counted
-    /// within about one sensor range of the map's edges: a sensor mounted
-    /// farther than that from the map cannot reach it, and its cells are
-    /// neither visited nor counted.
+    /// Cells of the region the reading covers that lie off the map, counted
+    /// by interval, at no cost per cell. An upper bound on the off-map cells
+    /// the reading would have changed: the region is the cone dilated by
+    /// about one cell (see the module docs), so the count also takes in
+    /// unknown cells along the cone's edges, and it is 0 exactly when the
+    /// whole region lies on the map. Counted within about one sensor range
+    /// of the map's edges: a sensor mounted farther than that from the map
+    /// cannot reach it, and its cells are not counted.
     pub off_map: usize,
     /// How the reading was read.
     pub outcome: Outcome,
@@ -527,23 +533,6 @@ impl<'p> Scan<'p> {
         self.bands.occupancy(u, v, &self.table)
     }
 
-    /// How many cells of the run `lo..=hi` of line `line` that lie outside
-    /// its on-map part `a..=b` the reading would change: [`Scan::count_run`]
-    /// on the part before and the part after.
-    #[inline(always)]
-    fn count_off_map(&self, line: i32, (lo, hi): (i32, i32), (a, b): (i32, i32)) -> usize {
-        let mut count = 0;
-        let before = a.min(hi + 1) - lo;
-        if before > 0 {
-            count += self.count_run(self.at(line, lo), before);
-        }
-        let from = (b + 1).max(lo);
-        if from <= hi {
-            count += self.count_run(self.at(line, from), hi - from + 1);
-        }
-        count
-    }
-
     /// The run loop's state at its first cell, at coordinates `start`.
     #[inline(always)]
     fn walk(&self, start: (i32, i32)) -> Walk {
@@ -578,17 +567,6 @@ impl<'p> Scan<'p> {
         w.d2 = w.d2.wrapping_add(w.e);
         w.e = w.e.wrapping_add(2 * self.step2);
         q
-    }
-
-    /// How many of the `n` cells of a run from coordinates `start` the
-    /// reading would change: the loop of [`Scan::fuse_run`] without the
-    /// fusion.
-    #[inline(always)]
-    fn count_run(&self, start: (i32, i32), n: i32) -> usize {
-        let mut w = self.walk(start);
-        (0..n)
-            .filter(|_| carries_evidence(self.step(&mut w)))
-            .count()
     }
 
     /// Fuse a run of cells, the first at coordinates `start`; returns how
@@ -671,9 +649,12 @@ pub(crate) fn apply_rotated<C: Cell>(
         } else {
             (hi + 1, hi)
         };
-        // Off-map parts of the line: counted, not fused.
+        // Off-map parts of the line: counted by their length, not walked.
+        // `lo..=hi` lies within `slack` cells of the map, so no sum
+        // overflows.
         if lo < a || hi > b {
-            update.off_map += scan.count_off_map(line, (lo, hi), (a, b));
+            let on_map = if a <= b { b - a + 1 } else { 0 };
+            update.off_map += (hi - lo + 1 - on_map) as usize;
         }
         if a > b {
             continue;

@@ -406,7 +406,8 @@ fn repeated_readings_approach_the_clamp_bounds() {
 }
 
 /// The sensor near the map's edge, looking off the map: the cells that
-/// fall off are counted, the rest are exactly what a larger map gets.
+/// fall off are counted (an upper bound on those that would have changed),
+/// the rest are exactly what a larger map gets.
 #[test]
 fn readings_off_the_map_edge() {
     let p = pattern_for(&SONAR);
@@ -433,7 +434,15 @@ fn readings_off_the_map_edge() {
         let mut large: Box<Grid<120, 120>> = Box::new(Grid::new(geometry(-4.0, -4.0)));
         let rl = large.update(&p, sensor, reading).unwrap();
         assert_eq!(rl.off_map, 0);
-        assert_eq!(r.updated + r.off_map, rl.updated, "{sensor:?}");
+        // `off_map` counts the covered region's off-map cells: every cell
+        // the large map changed there, and the cone's dilation (1.2–1.5×
+        // the changed cells for this sonar, see `update`'s module docs).
+        let lost = rl.updated - r.updated;
+        assert!(
+            lost <= r.off_map && 2 * r.off_map <= 3 * lost,
+            "{sensor:?}: {} off the map, {lost} changed there",
+            r.off_map
+        );
         for (ix, iy, prob) in small.iter() {
             assert_eq!(
                 large.probability(ix + 40, iy + 40),
