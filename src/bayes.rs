@@ -74,11 +74,13 @@ pub(crate) fn eq5(p: f32, q: f32) -> f32 {
 }
 
 /// `a · b` in `f32`, bit for bit. On a soft-float Arm core (Cortex-M0,
-/// M3) from `soft::mul_any`, a leaf routine of about 250 bytes, instead of
-/// the library's, which goes three calls deep (`__aeabi_fmul`, `__mulsf3`,
-/// `__aeabi_lmul`: 100 bytes of stack on a Cortex-M0). `sincos` and the
-/// fixed-point conversion use it, so that neither's frame adds to that chain
-/// under a rig cycle's deepest frame. Elsewhere the plain product.
+/// M3) from `soft::mul_any`, a leaf routine (400 bytes of a Cortex-M0's
+/// flash, a 40-byte stack) instead of the library's, which goes three calls
+/// deep (`__aeabi_fmul`, `__mulsf3`, `__aeabi_lmul`: 100 bytes of stack)
+/// and is slower. `sincos` and the fixed-point conversion use it, so that
+/// neither's frame adds to that chain under a rig cycle's deepest frame, and
+/// so do the scan's per-line products (on the Cortex-M0 1.1 % of a rig
+/// cycle's instructions). Elsewhere the plain product.
 #[inline(always)]
 pub(crate) fn mul(a: f32, b: f32) -> f32 {
     if SOFT_FLOAT && cfg!(target_arch = "arm") {

@@ -34,7 +34,7 @@
 //! off-map part of a cone costs nothing per cell (a count of the cells it
 //! would have changed would have to walk them).
 
-use crate::bayes::{carries_evidence, max_nonnegative};
+use crate::bayes::{carries_evidence, max_nonnegative, mul};
 use crate::cell::{Cell, fuse_evidence};
 use crate::classify::{Bands, FixedBands, Reading};
 use crate::grid::GridViewMut;
@@ -212,7 +212,7 @@ impl Cut {
     /// `false` if the line misses the half-plane altogether.
     #[inline(always)]
     fn narrow(&self, lf: f32, lo: &mut f32, hi: &mut f32) -> bool {
-        let b = self.c0 + lf * self.c1;
+        let b = self.c0 + mul(lf, self.c1);
         match self.side {
             Side::Lower => *lo = fmax(*lo, b),
             Side::Upper => *hi = fmin(*hi, b),
@@ -488,7 +488,7 @@ impl<'p> Scan<'p> {
     fn run_range(&self, line: i32) -> Option<(i32, i32)> {
         let lf = line as f32;
         let d = self.d0 + lf;
-        let chord2 = self.radius2 - d * d;
+        let chord2 = self.radius2 - mul(d, d);
         if le(chord2, 0.0) {
             return None;
         }
