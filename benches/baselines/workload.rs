@@ -20,13 +20,14 @@ pub const SIDE: usize = 512;
 pub const SENSORS: [(&str, FieldOfView, f32); 2] = [("sonar", SONAR, 1.5), ("laser", LASER, 7.5)];
 
 /// The sensor pose of a single-reading benchmark: the sonar in the middle of
-/// the map, the laser near a corner so that its 10 m beam stays on the map at
-/// every heading and cell size. Slightly off the cell lattice.
+/// the map, the laser near a corner so that the region its 10 m beam covers
+/// (the cone dilated by about a cell, behind the sensor too) stays on the map
+/// at every heading and cell size. Slightly off the cell lattice.
 pub fn sensor_pose(name: &str, cs: f32, deg: f32) -> Pose {
     let at = if name == "sonar" {
         0.5 * SIDE as f32 * cs
     } else {
-        0.12
+        0.12 + 2.0 * cs
     };
     Pose::new(at + 0.013, at + 0.007, deg.to_radians())
 }
