@@ -123,12 +123,8 @@ struct RunArgs {
 }
 
 /// The speed-up when none is given: the 5-robot run takes 6 s of wall time
-/// per minute mapped; larger teams run slower so that the 2 shared cores
-/// keep up with the schedule (see the README).
-fn default_speedup(robots: usize) -> f64 {
-    let _ = robots;
-    10.0
-}
+/// per minute mapped, and so does every team size (see the README).
+const DEFAULT_SPEEDUP: f64 = 10.0;
 
 fn plan(
     robots: usize,
@@ -148,6 +144,28 @@ fn plan(
     }
 }
 
+impl Common {
+    /// The plan a leader or robot process was started with.
+    fn plan(&self) -> Plan {
+        plan(
+            self.robots,
+            self.seed,
+            self.cycles,
+            self.exchange_cycles,
+            self.packet,
+            self.stagger,
+        )
+    }
+}
+
+/// `--timeout` seconds as a `Duration`: an error, not a panic, for a
+/// negative, infinite or NaN value.
+fn timeout(seconds: f64) -> Result<Duration, Box<dyn std::error::Error>> {
+    Duration::try_from_secs_f64(seconds).map_err(|_| {
+        format!("--timeout must be a non-negative number of seconds, not {seconds}").into()
+    })
+}
+
 fn main() -> ExitCode {
     match go(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
@@ -161,29 +179,13 @@ fn main() -> ExitCode {
 fn go(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Cmd::Leader { common: c, out } => {
-            let p = plan(
-                c.robots,
-                c.seed,
-                c.cycles,
-                c.exchange_cycles,
-                c.packet,
-                c.stagger,
-            );
-            let timeout = Duration::from_secs_f64(c.timeout);
-            let report = leader::run_zenoh(&p, c.port, &out, timeout, || println!("READY"))?;
+            let limit = timeout(c.timeout)?;
+            let report = leader::run_zenoh(&c.plan(), c.port, &out, limit, || println!("READY"))?;
             println!("REPORT {report}");
         }
         Cmd::Robot { common: c, ids } => {
-            let p = plan(
-                c.robots,
-                c.seed,
-                c.cycles,
-                c.exchange_cycles,
-                c.packet,
-                c.stagger,
-            );
-            let timeout = Duration::from_secs_f64(c.timeout);
-            let report = robot::run_zenoh(&ids, &p, c.port, c.speedup, timeout)?;
+            let limit = timeout(c.timeout)?;
+            let report = robot::run_zenoh(&ids, &c.plan(), c.port, c.speedup, limit)?;
             println!("REPORT {report}");
         }
         Cmd::Run(a) => {
@@ -202,20 +204,20 @@ fn go(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             let started = Instant::now();
             let mut rows = Vec::new();
             for n in teams {
-                let speedup = a.speedup.unwrap_or_else(|| default_speedup(n));
+                let speedup = a.speedup.unwrap_or(DEFAULT_SPEEDUP);
                 if !(speedup.is_finite() && speedup > 0.0) {
                     return Err("--speedup must be positive".into());
                 }
                 let cycles = (a.seconds * RATE_HZ).round() as u64;
                 let exchange_cycles = (a.exchange_period * RATE_HZ).round() as u64;
-                let timeout = a.timeout.unwrap_or(3.0 * a.seconds / speedup + 60.0);
+                let limit = timeout(a.timeout.unwrap_or(3.0 * a.seconds / speedup + 60.0))?;
                 let setup = run::Setup {
                     plan: plan(n, a.seed, cycles, exchange_cycles, a.packet, a.stagger),
                     speedup,
                     per_process: a.per_process.unwrap_or(if n <= 20 { 1 } else { 25 }),
                     port: a.port,
                     out: a.out.clone(),
-                    timeout: Duration::from_secs_f64(timeout),
+                    timeout: limit,
                 };
                 eprintln!("running {n} robots ...");
                 let row = run::run(&setup)?;
