@@ -28,6 +28,7 @@
 //! rounding; both per visited cell of an update.
 
 use crate::Clamp;
+use crate::bayes::pushes_past;
 
 mod sealed {
     pub trait Sealed {}
@@ -52,6 +53,15 @@ pub trait Cell: Copy + PartialEq + core::fmt::Debug + sealed::Sealed {
     /// one step toward `p` if it would otherwise stay `old` although
     /// `p != was`.
     fn write(p: f32, old: Self, was: f32, clamp: &Clamp) -> Self;
+    /// Whether the cell is stored on the bound that `reading` (in `[0, 1]`)
+    /// pushes against: the lower bound and `reading < 0.5`, or the upper
+    /// one and `reading > 0.5`. Eq. 5 and the clamp then store the cell as
+    /// it is, so the update loop skips them (see `Clamp::pushes_past_bound`).
+    /// On the stored form, before any read: the bound's own bits for `f32`
+    /// (a value stored out of range is not on the bound, and the update
+    /// writes the bound into it), code 0 or `2M` for a compact cell (not
+    /// the spare top code). Two comparisons.
+    fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool;
 }
 
 impl Cell for f32 {
@@ -67,6 +77,11 @@ impl Cell for f32 {
     #[inline(always)]
     fn write(p: f32, _old: Self, _was: f32, _clamp: &Clamp) -> Self {
         p
+    }
+
+    #[inline(always)]
+    fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool {
+        clamp.pushes_past_bound(self, reading)
     }
 }
 
@@ -89,6 +104,11 @@ pub(crate) fn fuse_into<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
 /// `q` is 0 or at least `5e-6`, never subnormal, so `q/2` is exact).
 #[inline(always)]
 pub(crate) fn fuse_evidence<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
+    // A cell stored on the bound the reading pushes against stays on it
+    // (`Cell::stays_on_bound`): no read, no division, no write.
+    if cell.stays_on_bound(q, clamp) {
+        return;
+    }
     let was = cell.read(clamp);
     *cell = C::write(clamp.fuse_evidence(was, q), *cell, was, clamp);
 }
@@ -163,6 +183,11 @@ impl Cell for P16 {
         let k = encode(p, u32::from(old.0), was, 32_767, clamp);
         P16(u16::try_from(k).unwrap_or(u16::MAX))
     }
+
+    #[inline(always)]
+    fn stays_on_bound(self, reading: f32, _clamp: &Clamp) -> bool {
+        pushes_past(self.0 == 0, self.0 == 2 * 32_767, reading)
+    }
 }
 
 impl Cell for P8 {
@@ -179,6 +204,11 @@ impl Cell for P8 {
     fn write(p: f32, old: Self, was: f32, clamp: &Clamp) -> Self {
         let k = encode(p, u32::from(old.0), was, 127, clamp);
         P8(u8::try_from(k).unwrap_or(u8::MAX))
+    }
+
+    #[inline(always)]
+    fn stays_on_bound(self, reading: f32, _clamp: &Clamp) -> bool {
+        pushes_past(self.0 == 0, self.0 == 2 * 127, reading)
     }
 }
 
@@ -208,6 +238,20 @@ mod tests {
         codes(255, |k| P8(k as u8));
         codes(65_535, |k| P16(k as u16));
         assert_eq!(P8(255).read(&Clamp::PAPER), Clamp::PAPER.upper());
+        // The spare top codes read as the upper bound but are not on it:
+        // an update writes the bound's own code into them.
+        let c = Clamp::PAPER;
+        assert!(!P8(255).stays_on_bound(0.9, &c) && P8(254).stays_on_bound(0.9, &c));
+        assert!(!P16(65_535).stays_on_bound(0.9, &c) && P16(65_534).stays_on_bound(0.9, &c));
+        assert!(P8(0).stays_on_bound(0.1, &c) && !P8(0).stays_on_bound(0.9, &c));
+        // f32: only the bounds' own bits, not values read as them.
+        for v in [0.0f32, -1.0, 2.0, f32::NAN, 0.5, 0.25] {
+            assert!(
+                !v.stays_on_bound(0.1, &c) && !v.stays_on_bound(0.9, &c),
+                "{v}"
+            );
+        }
+        assert!(c.lower().stays_on_bound(0.1, &c) && c.upper().stays_on_bound(0.9, &c));
     }
 
     /// Weak evidence is never dropped: repeated weak free readings walk a
@@ -230,6 +274,57 @@ mod tests {
         let p = c.fuse(0.5, q);
         let nearest = ((p - c.lower()) / (0.5 - c.lower()) * 127.0 + 0.5) as u8;
         assert_eq!(nearest, 127);
+    }
+
+    /// A cell stored on a bound that the reading pushes against is left
+    /// alone, which is what Eq. 5 and the clamp would store; a cell stored
+    /// out of range is still written onto the bound.
+    #[test]
+    fn fuse_evidence_at_the_bounds() {
+        let c = Clamp::PAPER;
+        for (start, q, want) in [
+            (c.lower(), 0.1, c.lower()),
+            (c.upper(), 0.9, c.upper()),
+            (0.0, 0.1, c.lower()),
+            (-3.0, 0.0, c.lower()),
+            (7.0, 1.0, c.upper()),
+            (c.lower(), 0.9, c.fuse(c.lower(), 0.9)),
+            (c.upper(), 0.1, c.fuse(c.upper(), 0.1)),
+        ] {
+            let mut cell = start;
+            fuse_evidence(&mut cell, q, &c);
+            assert_eq!(cell.to_bits(), want.to_bits(), "{start} {q}");
+        }
+        for (start, q, want) in [
+            (P8(255), 0.9, P8(254)),
+            (P8(254), 0.9, P8(254)),
+            (P8(0), 0.2, P8(0)),
+        ] {
+            let mut cell = start;
+            fuse_evidence(&mut cell, q, &c);
+            assert_eq!(cell, want, "{start:?} {q}");
+        }
+        // Skipped or not, the cell the full step (`fuse_into`) stores.
+        for q in [0.0f32, 0.2, 0.4999, 0.5001, 0.8, 1.0] {
+            for code in [0u8, 1, 127, 253, 254, 255] {
+                let (mut skipped, mut full) = (P8(code), P8(code));
+                fuse_evidence(&mut skipped, q, &c);
+                fuse_into(&mut full, q, &c);
+                assert_eq!(skipped, full, "{code} {q}");
+            }
+            for code in [0u16, 1, 32_767, 65_533, 65_534, 65_535] {
+                let (mut skipped, mut full) = (P16(code), P16(code));
+                fuse_evidence(&mut skipped, q, &c);
+                fuse_into(&mut full, q, &c);
+                assert_eq!(skipped, full, "{code} {q}");
+            }
+            for v in [c.lower(), c.upper(), 0.0, 2.0, 0.3, 0.5] {
+                let (mut skipped, mut full) = (v, v);
+                fuse_evidence(&mut skipped, q, &c);
+                fuse_into(&mut full, q, &c);
+                assert_eq!(skipped.to_bits(), full.to_bits(), "{v} {q}");
+            }
+        }
     }
 
     #[test]
