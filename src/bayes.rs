@@ -25,7 +25,13 @@
 //! **Cost.** Two subtractions, two multiplications, an addition, one division
 //! and a clamp per cell. The division is the expensive part: about 14 cycles
 //! on a Cortex-M4F (`vdiv.f32`), 10–15 on x86, and a soft-float call of
-//! about 100 instructions on a Cortex-M0.
+//! about 100 instructions on a Cortex-M0. On a microcontroller, a cell
+//! already on the bound that the reading pushes against (the lower bound
+//! and a free reading, the upper one and an occupied reading) skips all of
+//! it: Eq. 5 and the clamp would store the bound again
+//! (`Cell::stays_on_bound`). In a map that has been observed for a while
+//! most touched cells are such cells (66–97 % in the benchmark workloads,
+//! 70 % in the firmware script).
 //!
 //! **Accuracy.** Each step rounds `p'` to f32. On the odds scale one reading
 //! adds at most `ε(2 + 1/(1 − p'))` of relative error (`ε = 2⁻²³`), and
@@ -363,6 +369,19 @@ impl Clamp {
         }
     }
 }
+
+/// Whether the update loop skips the cells stored on the bound a reading
+/// pushes against (`Cell::stays_on_bound`): on bare-metal targets
+/// (`target_os = "none"`: the Cortex-M and RISC-V microcontrollers), whose
+/// in-order pipelines pay a cycle or two for the branch where Eq. 5 costs
+/// a `vdiv.f32` of 14 cycles (Cortex-M4F) or some 300 instructions of soft
+/// float (Cortex-M0). Not on hosted targets: there the branch, taken for
+/// 70–97 % of the touched cells in no predictable order, costs more time
+/// than the division it saves (measured on x86, the moving-robot rig
+/// cycle at 10 cm: 7.50 and 7.69 µs without the skip, 8.61 and 8.05 µs
+/// with it, in alternating criterion runs). Either way the cells come out
+/// the same, bit for bit.
+pub(crate) const SKIP_BOUND_CELLS: bool = cfg!(target_os = "none");
 
 /// Whether this target computes `f32` in software (Cortex-M0/M0+/M3 and
 /// soft-float Arm, RISC-V): there the update loop compares probabilities

@@ -28,7 +28,7 @@
 //! rounding; both per visited cell of an update.
 
 use crate::Clamp;
-use crate::bayes::pushes_past;
+use crate::bayes::{SKIP_BOUND_CELLS, pushes_past};
 
 mod sealed {
     pub trait Sealed {}
@@ -104,9 +104,10 @@ pub(crate) fn fuse_into<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
 /// `q` is 0 or at least `5e-6`, never subnormal, so `q/2` is exact).
 #[inline(always)]
 pub(crate) fn fuse_evidence<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
-    // A cell stored on the bound the reading pushes against stays on it
+    // On a microcontroller (`bayes::SKIP_BOUND_CELLS`), a cell stored on
+    // the bound the reading pushes against stays on it
     // (`Cell::stays_on_bound`): no read, no division, no write.
-    if cell.stays_on_bound(q, clamp) {
+    if SKIP_BOUND_CELLS && cell.stays_on_bound(q, clamp) {
         return;
     }
     let was = cell.read(clamp);
@@ -304,27 +305,38 @@ mod tests {
             fuse_evidence(&mut cell, q, &c);
             assert_eq!(cell, want, "{start:?} {q}");
         }
-        // Skipped or not, the cell the full step (`fuse_into`) stores.
+        // Where `stays_on_bound` says so, the full step (`fuse_into`)
+        // stores the cell as it was; and the update's step, which skips
+        // those cells on a microcontroller, stores what the full step does
+        // (on the host it does not skip: this checks the property the skip
+        // relies on, on every target).
+        fn agree<C: Cell>(cell: C, q: f32, c: &Clamp) {
+            let mut full = cell;
+            fuse_into(&mut full, q, c);
+            if cell.stays_on_bound(q, c) {
+                assert_eq!(full, cell, "{cell:?} {q}");
+            }
+            let mut step = cell;
+            fuse_evidence(&mut step, q, c);
+            assert_eq!(step, full, "{cell:?} {q}");
+        }
+        let mut on_bound = 0;
         for q in [0.0f32, 0.2, 0.4999, 0.5001, 0.8, 1.0] {
             for code in [0u8, 1, 127, 253, 254, 255] {
-                let (mut skipped, mut full) = (P8(code), P8(code));
-                fuse_evidence(&mut skipped, q, &c);
-                fuse_into(&mut full, q, &c);
-                assert_eq!(skipped, full, "{code} {q}");
+                agree(P8(code), q, &c);
+                on_bound += usize::from(P8(code).stays_on_bound(q, &c));
             }
             for code in [0u16, 1, 32_767, 65_533, 65_534, 65_535] {
-                let (mut skipped, mut full) = (P16(code), P16(code));
-                fuse_evidence(&mut skipped, q, &c);
-                fuse_into(&mut full, q, &c);
-                assert_eq!(skipped, full, "{code} {q}");
+                agree(P16(code), q, &c);
             }
             for v in [c.lower(), c.upper(), 0.0, 2.0, 0.3, 0.5] {
-                let (mut skipped, mut full) = (v, v);
-                fuse_evidence(&mut skipped, q, &c);
-                fuse_into(&mut full, q, &c);
-                assert_eq!(skipped.to_bits(), full.to_bits(), "{v} {q}");
+                agree(v, q, &c);
             }
         }
+        assert_eq!(
+            on_bound, 6,
+            "three readings on each side reach a bound code"
+        );
     }
 
     #[test]

@@ -20,8 +20,9 @@
 //! fixed point (two integer adds from the previous cell), the nearest lattice
 //! entry by two shifts, `Dc² = u² + v²` in `i64` against the reading's bands,
 //! then Eq. 5 on the stored probability (two multiplications and one
-//! division, see [`crate::bayes`]) and a clamp. No square root, logarithm or
-//! float-to-int conversion.
+//! division, see [`crate::bayes`]) and a clamp, except for a cell stored on
+//! the bound the reading pushes against, which stays as it is. No square
+//! root, logarithm or float-to-int conversion.
 //!
 //! **Classification uses the global cell's own centre.** Eq. 2 is evaluated
 //! with `Dc` the distance from the sensor to the centre of the global cell
