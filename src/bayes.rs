@@ -80,8 +80,9 @@ pub(crate) fn eq5(p: f32, q: f32) -> f32 {
 }
 
 /// `a · b` in `f32`, bit for bit. On a soft-float Arm core (Cortex-M0,
-/// M3) from `soft::mul_any`, a leaf routine (400 bytes of a Cortex-M0's
-/// flash, a 40-byte stack) instead of the library's, which goes three calls
+/// M3) from `soft::mul_any`, an integer routine (400 bytes of a Cortex-M0's
+/// flash, 40 bytes of stack with the leading-zero count it calls) instead
+/// of the library's, which goes three calls
 /// deep (`__aeabi_fmul`, `__mulsf3`, `__aeabi_lmul`: 100 bytes of stack)
 /// and is slower. `sincos` and the fixed-point conversion use it, so that
 /// neither's frame adds to that chain under a rig cycle's deepest frame, and

@@ -27,7 +27,7 @@ pub fn sincos(x: f32) -> (f32, f32) {
     const P2: f32 = 4.837_513e-4;
     const P3: f32 = 7.549_79e-8;
     // Every product through `bayes::mul` (the same bits as `*`; on a
-    // soft-float Arm core a leaf routine, which keeps this function's frame
+    // soft-float Arm core an integer routine 40 B deep, which keeps this function's frame
     // off the deepest stack of a rig cycle).
     use crate::bayes::mul;
     let kf = mul(x, FRAC_2_PI);

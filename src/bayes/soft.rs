@@ -80,9 +80,11 @@ fn product(mx: u32, my: u32) -> (u32, u32, u32, u32) {
 /// `x · y` for any `f32` bits: IEEE 754 single-precision multiplication,
 /// rounded to nearest, ties to even, subnormals, zeros, infinities and NaN
 /// included (a NaN operand comes back quieted, `∞ · 0` is the default NaN).
-/// A leaf routine: no 64-bit multiplication, no call, so its stack is its
-/// own frame alone where the library's goes three calls deep (the point on
-/// a Cortex-M0, see `crate::bayes::mul`).
+/// No 64-bit multiplication, and one call only: the leading-zero count that
+/// normalises a subnormal operand (`__clzsi2` on a Cortex-M0, 8 bytes of
+/// stack, calling nothing). So its stack is 40 bytes on a Cortex-M0 where the
+/// library's goes three calls and 100 bytes deep (the point there, see
+/// `crate::bayes::mul`).
 #[inline(never)]
 pub(crate) fn mul_any(x: u32, y: u32) -> u32 {
     let sign = (x ^ y) & 0x8000_0000;
