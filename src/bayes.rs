@@ -82,9 +82,8 @@ pub(crate) fn eq5(p: f32, q: f32) -> f32 {
 /// `a · b` in `f32`, bit for bit. On a soft-float Arm core (Cortex-M0,
 /// M3) from `soft::mul_any`, an integer routine (400 bytes of a Cortex-M0's
 /// flash, 40 bytes of stack with the leading-zero count it calls) instead
-/// of the library's, which goes three calls
-/// deep (`__aeabi_fmul`, `__mulsf3`, `__aeabi_lmul`: 100 bytes of stack)
-/// and is slower. `sincos` and the fixed-point conversion use it, so that
+/// of the library's, which goes three calls deep (`__aeabi_fmul`,
+/// `__mulsf3`, `__aeabi_lmul`: 100 bytes of stack) and is slower. `sincos` and the fixed-point conversion use it, so that
 /// neither's frame adds to that chain under a rig cycle's deepest frame, and
 /// so do the scan's per-line products (on the Cortex-M0 1.1 % of a rig
 /// cycle's instructions). Elsewhere the plain product.
@@ -97,9 +96,17 @@ pub(crate) fn mul(a: f32, b: f32) -> f32 {
     }
 }
 
-/// [`Clamp::pushes_past_bound`] for a cell known to be on the lower bound
-/// (`at_lower`) or the upper one (`at_upper`): `reading < 0.5` or
-/// `reading > 0.5` respectively, on the bits (`-0.0` is neither).
+/// Whether a reading pushes a cell on a bound further against it: the cell
+/// on the lower bound (`at_lower`) and `reading < 0.5`, or on the upper
+/// one (`at_upper`) and `reading > 0.5`; on the bits (`-0.0` is neither
+/// side). Eq. 5 then moves the cell toward the reading's side and the clamp
+/// stops it on the bound, so Eq. 5 and the clamp store the bound again: in
+/// exact arithmetic by construction, and in `f32` bit for bit in every case
+/// tested (24 million random bounds and readings, readings next to 0.5
+/// included, while this was written; a sample of them in the tests). The
+/// test behind [`crate::Cell::stays_on_bound`], with which the update loop
+/// of a microcontroller skips such cells (about 400 instructions fewer per
+/// cell on a Cortex-M0).
 #[inline(always)]
 pub(crate) fn pushes_past(at_lower: bool, at_upper: bool, reading: f32) -> bool {
     const HALF: i32 = 0x3f00_0000;
@@ -292,28 +299,6 @@ impl Clamp {
         self.clamp(eq5(p, reading))
     }
 
-    /// Whether a held prior `p` sits on a bound that `reading` pushes
-    /// against: `p` the lower bound and `reading < 0.5`, or `p` the upper
-    /// bound and `reading > 0.5`. Then Eq. 5 and the clamp give that bound
-    /// (Eq. 5 moves `p` toward the reading's side, and the clamp stops it
-    /// there), and the update loop leaves the cell as it is, without Eq. 5's
-    /// division: on a Cortex-M0 about 300 instructions fewer for such a
-    /// cell, on x86 about 15. In exact arithmetic this is Eq. 5 and the
-    /// clamp; in `f32` too, bit for bit, in every case tested (24 million
-    /// random bounds and readings, readings next to 0.5 included, while
-    /// this was written; a sample of them in the tests). Integer comparisons
-    /// of the bits on every core: the bounds are positive, and a reading
-    /// carries its sign bit (`-0.0` counts as neither side).
-    #[inline(always)]
-    pub(crate) fn pushes_past_bound(&self, p: f32, reading: f32) -> bool {
-        let p = p.to_bits();
-        pushes_past(
-            p == self.lower.to_bits(),
-            p == self.upper.to_bits(),
-            reading,
-        )
-    }
-
     /// A stored value as reads see it: NaN as unknown (0.5), the rest
     /// clamped into the bounds.
     ///
@@ -375,9 +360,9 @@ impl Clamp {
 /// pushes against (`Cell::stays_on_bound`): on bare-metal targets
 /// (`target_os = "none"`: the Cortex-M and RISC-V microcontrollers), whose
 /// in-order pipelines pay a cycle or two for the branch where Eq. 5 costs
-/// a `vdiv.f32` of 14 cycles (Cortex-M4F) or some 300 instructions of soft
-/// float (Cortex-M0). Not on hosted targets: there the branch, taken for
-/// 70–97 % of the touched cells in no predictable order, costs more time
+/// a `vdiv.f32` of 14 cycles (Cortex-M4F) or about 400 instructions of
+/// soft float (Cortex-M0). Not on hosted targets: there the branch, taken
+/// for 66–97 % of the touched cells in no predictable order, costs more time
 /// than the division it saves (measured on x86, the moving-robot rig
 /// cycle at 10 cm: 7.50 and 7.69 µs without the skip, 8.61 and 8.05 µs
 /// with it, in alternating criterion runs). Either way the cells come out
@@ -439,6 +424,15 @@ impl Default for Clamp {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Cell;
+
+    /// xorshift32: a deterministic stream of test values.
+    fn xorshift(x: &mut u32) -> u32 {
+        *x ^= *x << 13;
+        *x ^= *x >> 17;
+        *x ^= *x << 5;
+        *x
+    }
 
     #[test]
     fn paper_bounds_are_the_nearest_f32() {
@@ -451,7 +445,8 @@ mod tests {
         assert!((up - (1.0 - 1e-6)).abs() <= step / 2.0, "{up}");
     }
 
-    /// Eq. 5: (prior, reading, expected posterior) worked by hand.
+    /// The clamp and the trust-floor maximum on the bits give the float
+    /// comparisons' results, and a NaN is held as 0.5.
     #[test]
     fn integer_comparisons_match_the_float_ones() {
         extern crate std;
@@ -474,14 +469,11 @@ mod tests {
         ];
         let mut x = 0x1234_5678u32;
         for _ in 0..20_000 {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            let f = f32::from_bits(x);
+            let f = f32::from_bits(xorshift(&mut x));
             if !f.is_nan() {
                 values.push(f);
             }
-            values.push(f32::from_bits(x) % 1.0);
+            values.push(f % 1.0);
         }
         for c in clamps {
             for &v in &values {
@@ -549,19 +541,14 @@ mod tests {
         }
     }
 
-    /// `pushes_past_bound` says "the bound" exactly where Eq. 5 and the
-    /// clamp, in `f32`, give the bound: random bounds, readings on both
-    /// sides and next to 0.5; and it is false off the bounds, at 0.5 and
-    /// for `-0.0`.
+    /// `pushes_past` (through `f32::stays_on_bound`) says "the bound"
+    /// exactly where Eq. 5 and the clamp, in `f32`, give the bound: random
+    /// bounds, readings on both sides and next to 0.5; and it is false off
+    /// the bounds, at 0.5 and for `-0.0`.
     #[test]
     fn a_bound_pushed_against_stays() {
         let mut x = 0x9e37_79b9u32;
-        let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            x
-        };
+        let mut next = move || xorshift(&mut x);
         let mut clamps = [Clamp::PAPER; 400];
         clamps[1] = Clamp::new(f32::from_bits(1), 1.0 - f32::EPSILON / 2.0).unwrap();
         for c in clamps.iter_mut().skip(2) {
@@ -583,7 +570,7 @@ mod tests {
                 ] {
                     for p in [c.lower(), c.upper()] {
                         let want = (p == c.lower() && q < 0.5) || (p == c.upper() && q > 0.5);
-                        assert_eq!(c.pushes_past_bound(p, q), want, "{c:?} {p:e} {q:e}");
+                        assert_eq!(p.stays_on_bound(q, &c), want, "{c:?} {p:e} {q:e}");
                         if want {
                             pushed += 1;
                             let fused = c.fuse_evidence(p, q);
@@ -593,10 +580,10 @@ mod tests {
                 }
             }
             for p in [0.5, 0.3, 0.9, c.lower(), c.upper()] {
-                assert!(!c.pushes_past_bound(p, 0.5));
-                assert!(!c.pushes_past_bound(p, -0.0));
+                assert!(!p.stays_on_bound(0.5, &c));
+                assert!(!p.stays_on_bound(-0.0, &c));
             }
-            assert!(!c.pushes_past_bound(0.3, 0.1) && !c.pushes_past_bound(0.7, 0.9));
+            assert!(!0.3f32.stays_on_bound(0.1, &c) && !0.7f32.stays_on_bound(0.9, &c));
         }
         assert!(pushed > 1_000_000, "{pushed}");
     }

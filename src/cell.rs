@@ -56,7 +56,7 @@ pub trait Cell: Copy + PartialEq + core::fmt::Debug + sealed::Sealed {
     /// Whether the cell is stored on the bound that `reading` (in `[0, 1]`)
     /// pushes against: the lower bound and `reading < 0.5`, or the upper
     /// one and `reading > 0.5`. Eq. 5 and the clamp then store the cell as
-    /// it is, so the update loop skips them (see `Clamp::pushes_past_bound`).
+    /// it is, so the update loop skips them (see `bayes::pushes_past`).
     /// On the stored form, before any read: the bound's own bits for `f32`
     /// (a value stored out of range is not on the bound, and the update
     /// writes the bound into it), code 0 or `2M` for a compact cell (not
@@ -81,7 +81,12 @@ impl Cell for f32 {
 
     #[inline(always)]
     fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool {
-        clamp.pushes_past_bound(self, reading)
+        let p = self.to_bits();
+        pushes_past(
+            p == clamp.lower().to_bits(),
+            p == clamp.upper().to_bits(),
+            reading,
+        )
     }
 }
 

@@ -490,8 +490,9 @@ impl Table<'_> {
 #[inline(always)]
 fn to_fixed_point(scale: f32, x: f32) -> i32 {
     // The product through `bayes::mul` (the same bits as `*`): on a
-    // soft-float Arm core an integer routine 40 B deep, so this out-of-line copy's frame
-    // does not add to the library multiply's three calls.
+    // soft-float Arm core an integer routine 40 B deep, so that this
+    // out-of-line copy's frame does not add to the library multiply's three
+    // calls.
     let y = crate::bayes::mul(x, scale);
     let y = if y > -FIXED_LIMIT { y } else { -FIXED_LIMIT };
     let y = if y < FIXED_LIMIT { y } else { FIXED_LIMIT };

@@ -3,6 +3,7 @@
 //! map using the position and orientation information from the robot").
 
 use crate::Error;
+use crate::bayes::mul;
 
 /// `(sin x, cos x)` in f32 arithmetic only, for the headings the update
 /// turns by: `libm::sincosf` computes in f64, which a Cortex-M4F or M0 does in
@@ -27,9 +28,8 @@ pub fn sincos(x: f32) -> (f32, f32) {
     const P2: f32 = 4.837_513e-4;
     const P3: f32 = 7.549_79e-8;
     // Every product through `bayes::mul` (the same bits as `*`; on a
-    // soft-float Arm core an integer routine 40 B deep, which keeps this function's frame
-    // off the deepest stack of a rig cycle).
-    use crate::bayes::mul;
+    // soft-float Arm core an integer routine 40 B deep, which keeps this
+    // function's frame off the deepest stack of a rig cycle).
     let kf = mul(x, FRAC_2_PI);
     // Round half away from zero; |kf| <= 5216, so the cast is exact.
     let k = (kf + if kf < 0.0 { -0.5 } else { 0.5 }) as i32;
@@ -144,7 +144,6 @@ fn rem_tau(x: f32) -> f32 {
     let mut t = TAU;
     // `t * 2.0` overflows to infinity before passing `a`: the loop ends.
     // Products through `bayes::mul`, as in `sincos`.
-    use crate::bayes::mul;
     while mul(t, 2.0) <= a {
         t = mul(t, 2.0);
     }
