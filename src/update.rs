@@ -10,11 +10,16 @@
 //! that, Eq. 2 says unknown). The grid is scanned in runs of cells along the
 //! grid axis closest to the cone's axis (rows for a cone pointing within 45°
 //! of ±x, columns otherwise), so runs are as long as the cone; each run's
-//! interval is cut by three half-planes (the cone's two edges and the line
-//! behind the sensor, each moved out by the dilation) and by the chord of
-//! that circle: O(1) per run, no division. The work per reading is therefore
-//! proportional to the cells the pattern covers (1.2× to 1.5× of them are
-//! visited for the paper's sonar), never to the map size.
+//! interval is cut by four half-planes, linear in the line number: the
+//! cone's two edges, each moved out by the dilation, and the tangents that
+//! close it within that circle (the line behind the sensor and the tangent
+//! across the axis for a cone up to 30° either side, two tangents for a
+//! wider one: see `bounds`): O(1) per run, no division and no square root.
+//! The work per reading is therefore proportional to the cells the pattern
+//! covers, never to the map size: over poses all over a map, 1.41 cells
+//! visited per cell changed for the paper's sonar, 1.26–1.30 for cones of
+//! 40° to 180°, 2.27 for a 1° beam (`cargo test --release --lib
+//! visited_cells -- --nocapture`).
 //!
 //! **Per visited cell**: the centre's sensor-frame coordinates `(u, v)` in
 //! fixed point (two integer adds from the previous cell), the nearest lattice
@@ -142,6 +147,23 @@ impl HalfPlane {
         }
     }
 
+    /// The sensor-frame half-plane `n·(u, v) >= −radius` for a unit `n`:
+    /// the side of the scanned circle's tangent with normal `−n` that holds
+    /// the circle (every point within `radius` of the sensor).
+    #[inline(always)]
+    fn tangent(n: (f32, f32), radius: f32, (sin, cos): (f32, f32)) -> Self {
+        let nx = cos * n.0 - sin * n.1;
+        let ny = sin * n.0 + cos * n.1;
+        HalfPlane {
+            nx,
+            ny,
+            // A hundred-thousandth outward: the bound stays conservative
+            // through the rounding of the cut's coefficients.
+            off: radius * TANGENT_SLACK,
+            inv_nx: if nx != 0.0 { 1.0 / nx } else { 0.0 },
+        }
+    }
+
     /// Narrow the run interval `[lo, hi]` of `dx` on the line at offset `dy`.
     /// Returns `false` if the line misses the half-plane altogether.
     /// (The tests' reference for [`Cut`].)
@@ -222,6 +244,66 @@ impl Cut {
         true
     }
 }
+
+/// The four half-planes that bound a scan's runs, in the sensor frame
+/// rotated by `rot` (`mirror` −1 when the scan's axes are swapped): the
+/// cone's two edges (dilated by `t`), then, for a cone of half-angle
+/// `(sin, cos) = half` up to 30°, the line behind the sensor (dilated) and
+/// the scanned circle's tangent across the axis; for a wider cone, the
+/// circle's tangents at ±half the half-angle (behind the sensor the two
+/// dilated edges meet within `2.9·t` of it, and bound the runs there).
+///
+/// Together they contain the dilated cone within `radius`, with no square
+/// root per line: the circle's chord, which bounded the runs before, took
+/// one, a library routine on every Cortex-M and on RISC-V (about 80
+/// instructions on a Cortex-M4F). For a cone of half-angle `a` they add
+/// the region between the arc and the tangents: `tan a / a − 1` of the
+/// sector up to 30° (1 % for the paper's sonar, 0.003 % for a 1° laser
+/// beam, 10 % at 30°), `2 tan (a/2) / a − 1` beyond (2 % at 30°, 10 % at
+/// 60°, 27 % for a half-disk). Those cells are visited and left unchanged:
+/// they lie beyond the reading's reach, where Eq. 2 says unknown. Measured
+/// (the test `visited_cells_per_touched_cell`), the cells visited per cell
+/// changed went from 1.395 to 1.414 for the paper's sonar (20° in all),
+/// 1.231 to 1.286 at 40°, 1.189 to 1.299 at 60°, 1.083 to 1.300 for a
+/// half-disk, and stayed at 2.27–2.28 for a 1° beam.
+#[inline(always)]
+fn bounds(half: (f32, f32), mirror: f32, t: f32, radius: f32, rot: (f32, f32)) -> [HalfPlane; 4] {
+    let (hs, hc) = half;
+    let edges = [
+        HalfPlane::new((hs, mirror * hc), t, rot),
+        HalfPlane::new((hs, -mirror * hc), t, rot),
+    ];
+    if hc >= TANGENT_COS {
+        [
+            edges[0],
+            edges[1],
+            HalfPlane::new((1.0, 0.0), t, rot),
+            HalfPlane::tangent((-1.0, 0.0), radius, rot),
+        ]
+    } else {
+        // cos and sin of half the half-angle (at least 15°, so no
+        // cancellation).
+        let c = crate::pose::sqrt(0.5 * (1.0 + hc));
+        let s = hs / (2.0 * c);
+        [
+            edges[0],
+            edges[1],
+            HalfPlane::tangent((-c, -s), radius, rot),
+            HalfPlane::tangent((-c, s), radius, rot),
+        ]
+    }
+}
+
+/// `cos 30°`: cones up to this half-angle are closed by the line behind
+/// the sensor and one tangent, wider ones by two tangents ([`bounds`]).
+const TANGENT_COS: f32 = 0.866_025_4;
+
+/// `1 + 10⁻⁵`: see [`HalfPlane::tangent`].
+const TANGENT_SLACK: f32 = 1.000_01;
+
+/// A run bound beyond every run's reach (the index clamps take it to the
+/// map's slack): each line's run starts unbounded and the cuts bound it.
+const UNBOUNDED: f32 = 1.0e9;
 
 /// The y-extent `(min, max)` of offsets of the sector of radius `radius`,
 /// half-angle with `(sin, cos) = half`, about heading `(sin, cos) = axis`:
@@ -365,15 +447,9 @@ fn back(anchor: (i32, i32), run: &Axis, line: &Axis) -> (i32, i32) {
 struct Scan<'p> {
     table: Table<'p>,
     bands: FixedBands,
-    /// All in cells: the square of the scanned radius, the line's offset
-    /// from the sensor `d0 + line`, and the sensor's position along the
-    /// runs, run cell `centre` (a fraction; cell centres are whole numbers).
-    radius2: f32,
-    d0: f32,
-    centre: f32,
-    /// The three half-planes as bounds on the run, in run cells, linear in
-    /// the line number.
-    cuts: [Cut; 3],
+    /// The four half-planes of [`bounds`] as bounds on the run, in run
+    /// cells, linear in the line number.
+    cuts: [Cut; 4],
     slack: i32,
     run: Axis,
     line: Axis,
@@ -454,19 +530,18 @@ impl<'p> Scan<'p> {
         // Left of the right edge, right of the left edge, ahead of the back
         // (mirrored with the axes: left and right swap).
         let line0 = (d0, centre, cs, inv_cs);
+        let planes = bounds((hs, hc), mirror, t, radius, rot);
         let cuts = [
-            Cut::new(&HalfPlane::new((hs, mirror * hc), t, rot), line0),
-            Cut::new(&HalfPlane::new((hs, -mirror * hc), t, rot), line0),
-            Cut::new(&HalfPlane::new((1.0, 0.0), t, rot), line0),
+            Cut::new(&planes[0], line0),
+            Cut::new(&planes[1], line0),
+            Cut::new(&planes[2], line0),
+            Cut::new(&planes[3], line0),
         ];
         let step2 = wide_mul(run.step.0, run.step.0) + wide_mul(run.step.1, run.step.1);
         let scan = Scan {
             step2,
             table,
             bands: bands.fixed(table.scale),
-            radius2: (radius * inv_cs) * (radius * inv_cs),
-            d0: d0 * inv_cs,
-            centre,
             cuts,
             slack,
             run,
@@ -488,19 +563,14 @@ impl<'p> Scan<'p> {
     #[inline(always)]
     fn run_range(&self, line: i32) -> Option<(i32, i32)> {
         let lf = line as f32;
-        let d = self.d0 + lf;
-        let chord2 = self.radius2 - mul(d, d);
-        if le(chord2, 0.0) {
-            return None;
-        }
-        let half = crate::pose::sqrt(chord2);
-        let (mut lo, mut hi) = (self.centre - half, self.centre + half);
+        let (mut lo, mut hi) = (-UNBOUNDED, UNBOUNDED);
         // Each cut by a constant index, not by iterating the array: a loop
         // over it would keep the whole `Scan` in memory (and its fields in
         // registers and spill slots too).
         if !(self.cuts[0].narrow(lf, &mut lo, &mut hi)
             && self.cuts[1].narrow(lf, &mut lo, &mut hi)
-            && self.cuts[2].narrow(lf, &mut lo, &mut hi))
+            && self.cuts[2].narrow(lf, &mut lo, &mut hi)
+            && self.cuts[3].narrow(lf, &mut lo, &mut hi))
         {
             return None;
         }
@@ -716,11 +786,8 @@ mod tests {
             let (hs, hc) = libm::sincosf(half);
             let rot = libm::sincosf(theta);
             let t = 0.07;
-            let planes = [
-                HalfPlane::new((hs, hc), t, rot),
-                HalfPlane::new((hs, -hc), t, rot),
-                HalfPlane::new((1.0, 0.0), t, rot),
-            ];
+            // The range plus the dilation's diagonal, as the scan's radius.
+            let planes = bounds((hs, hc), 1.0, t, 2.0 + t * core::f32::consts::SQRT_2, rot);
             let (y_lo, y_hi) = sector_y_extent(2.0, rot, (hs, hc));
             let margin = t * (rot.0.abs() + rot.1.abs());
             for k in 0..=40 {
@@ -805,6 +872,80 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The cells a scan visits (its runs clipped to the map), counted as
+    /// `apply` walks them.
+    fn visited<C: Cell>(
+        pattern: &PatternRef<'_>,
+        grid: &GridViewMut<'_, C>,
+        sensor: &Pose,
+        reading: Reading,
+    ) -> usize {
+        let bands = Bands::new(reading, pattern.meta.cell_size).unwrap();
+        let (scan, first, last) =
+            Scan::new(pattern, grid.layout(), sensor, sincos(sensor.theta), &bands);
+        let mut n = 0;
+        for line in first..=last {
+            if let Some((lo, hi)) = scan.run_range(line)
+                && line >= 0
+                && line < scan.line.len
+            {
+                let (a, b) = (lo.max(0), hi.min(scan.run.len - 1));
+                n += usize::try_from(b - a + 1).unwrap_or(0);
+            }
+        }
+        n
+    }
+
+    /// How many cells a scan visits per cell it changes, over poses all
+    /// over a map, for narrow and wide cones (both kinds of bounds): the
+    /// tangents must not loosen the region much beyond the cone (run with
+    /// `--nocapture` for the figures).
+    #[test]
+    fn visited_cells_per_touched_cell() {
+        extern crate std;
+        use crate::{Clamp, FieldOfView, Geometry, Pattern};
+        // (full angle in degrees, the most visited per touched cell).
+        for (deg, most) in [
+            (1.0f32, 2.4),
+            (20.0, 1.5),
+            (40.0, 1.35),
+            (60.0, 1.35),
+            (90.0, 1.35),
+            (120.0, 1.3),
+            (180.0, 1.35),
+        ] {
+            let fov = FieldOfView::new(2.0, deg.to_radians(), 0.0).unwrap();
+            let p: std::boxed::Box<Pattern<20_000>> =
+                std::boxed::Box::new(Pattern::new(&fov, 0.1, 1).unwrap());
+            let pr = Pattern::as_ref(&p);
+            let mut cells = std::vec![0.5f32; 128 * 128];
+            let geo = Geometry::new(0.1, 0.0, 0.0).unwrap();
+            let mut grid =
+                GridViewMut::from_slice(&mut cells, 128, 128, geo, Clamp::PAPER).unwrap();
+            let (mut seen, mut touched) = (0, 0);
+            for k in 0..500 {
+                let t = k as f32;
+                let sensor = Pose::new(
+                    6.4 + 2.0 * libm::sinf(0.37 * t),
+                    6.4 + 2.0 * libm::cosf(0.53 * t),
+                    0.71 * t,
+                );
+                for reading in [Reading::NoEcho, Reading::Echo(1.3)] {
+                    seen += visited(&pr, &grid, &sensor, reading);
+                    touched += apply(&pr, &mut grid, &sensor, reading).updated;
+                }
+            }
+            let ratio = seen as f32 / touched as f32;
+            std::println!(
+                "{deg:5}°: {seen} visited, {touched} changed, {ratio:.3} per changed cell"
+            );
+            assert!(
+                ratio <= most,
+                "{deg}°: {ratio} visited per changed cell > {most}"
+            );
         }
     }
 
