@@ -380,7 +380,7 @@ impl<'p> PatternRef<'p> {
             occupied_floor: m.occupied_floor,
             scale: m.scale,
             col_bias: (one >> 1).wrapping_add((-m.i_min).wrapping_mul(one)),
-            row_bias: (one >> 1).wrapping_add(m.rows.wrapping_mul(one)),
+            row_bias: one >> 1,
             cols: m.cols as u32,
             rows: m.rows,
             values: self.values,
@@ -408,7 +408,7 @@ pub(crate) struct Table<'p> {
     pub(crate) frac: u32,
     /// `2^frac / h`: metres to fixed-point units.
     pub(crate) scale: f32,
-    /// `(½ − i_min)·2^frac` and `(rows + ½)·2^frac`: see [`Table::index`].
+    /// `(½ − i_min)·2^frac` and `½·2^frac`: see [`Table::index`].
     col_bias: i32,
     row_bias: i32,
     cols: u32,
@@ -461,7 +461,7 @@ impl Table<'_> {
     #[inline(always)]
     fn slot(&self, bu: i32, bv: i32) -> usize {
         let i = (bu >> self.frac) as u32;
-        let j = (bv >> self.frac).wrapping_sub(self.rows).unsigned_abs();
+        let j = (bv >> self.frac).unsigned_abs();
         if (i < self.cols) & (j < self.rows as u32) {
             j as usize * self.cols as usize + i as usize
         } else {
