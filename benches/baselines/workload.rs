@@ -106,9 +106,11 @@ pub const MOVING_RADIUS: f32 = 0.15;
 /// Share of the moving robot's readings without an echo.
 pub const MOVING_NO_ECHO: f32 = 0.2;
 /// Robot positions keep this far from the map's edges, metres, so that no
-/// cone leaves the map (the sonar's range from the rim, plus a cell's
-/// rounding): the off-map case is measured on its own.
-pub const MOVING_MARGIN: f32 = MOVING_RADIUS + 2.0 + 0.1;
+/// part of the region a cone covers leaves the map (the sonar's range from
+/// the rim, plus the region's reach beyond the cone: its dilation by about
+/// a cell and the corners of the tangent that closes it, 0.2 m at 10 cm):
+/// the off-map case is measured on its own.
+pub const MOVING_MARGIN: f32 = MOVING_RADIUS + 2.0 + 0.25;
 
 /// The moving robot's sonar mounts (robot frame: x forward, y left).
 pub fn moving_mounts() -> [Pose; 8] {
