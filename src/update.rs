@@ -607,6 +607,13 @@ impl<'p> Scan<'p> {
     /// The run loop's state at its first cell, at coordinates `start`.
     #[inline(always)]
     fn walk(&self, start: (i32, i32)) -> Walk {
+        if DIRECT_D2 {
+            return Walk {
+                at: start,
+                d2: 0,
+                e: 0,
+            };
+        }
         let (du, dv) = self.run.step;
         let (u0, v0) = start;
         Walk {
@@ -625,18 +632,25 @@ impl<'p> Scan<'p> {
     #[inline(always)]
     fn step(&self, w: &mut Walk) -> f32 {
         let t = &self.table;
-        let o0 = t.lookup_biased(w.at.0, w.at.1);
-        let q = if w.d2 <= self.bands.free {
+        let (o0, d2) = if DIRECT_D2 {
+            let (u, v) = w.at;
+            (t.lookup(u, v), wide_mul(u, u) + wide_mul(v, v))
+        } else {
+            (t.lookup_biased(w.at.0, w.at.1), w.d2)
+        };
+        let q = if d2 <= self.bands.free {
             max_nonnegative(o0, t.free_floor)
-        } else if w.d2 < self.bands.occupied {
+        } else if d2 < self.bands.occupied {
             1.0 - max_nonnegative(o0, t.occupied_floor)
         } else {
             0.5
         };
         let (du, dv) = self.run.step;
         w.at = (w.at.0.wrapping_add(du), w.at.1.wrapping_add(dv));
-        w.d2 = w.d2.wrapping_add(w.e);
-        w.e = w.e.wrapping_add(2 * self.step2);
+        if !DIRECT_D2 {
+            w.d2 = w.d2.wrapping_add(w.e);
+            w.e = w.e.wrapping_add(2 * self.step2);
+        }
         q
     }
 
@@ -663,8 +677,25 @@ impl<'p> Scan<'p> {
     }
 }
 
+/// Whether the run loop takes each cell's `Dc² = u² + v²` from its
+/// coordinates (two 32 × 32 → 64-bit products and an add: `smull` and
+/// `smlal` on ARMv7-M, `mul` and `mulh` pairs on RISC-V) rather than from
+/// its first and second differences (two 64-bit adds). On ARMv7-M
+/// (Cortex-M3/M4/M7, recognised as the Arm profile with 32-bit atomics) the
+/// differences' four 32-bit halves and the steps' two do not fit in the 13
+/// registers beside the rest of the loop: a 10 cm rig cycle on the
+/// Cortex-M4F went from 48,453 to 44,406 instructions; on RV32 with the M
+/// extension from 176,122 to 173,198. Not on x86-64, where it measured
+/// 2.8 % more (50,504 → 51,922 on `rig_cycles`), nor on ARMv6-M, whose
+/// 64-bit products are four 16-bit ones each. The same integers either way.
+const DIRECT_D2: bool = cfg!(any(
+    all(target_arch = "arm", target_has_atomic = "32"),
+    all(target_arch = "riscv32", target_feature = "m")
+));
+
 /// The run loop's state: the cell's table coordinates (biased, see
-/// `Table::biased`), its `Dc²` and the difference to the next cell's.
+/// `Table::biased`), its `Dc²` and the difference to the next cell's; with
+/// [`DIRECT_D2`], the cell's plain coordinates and no differences.
 struct Walk {
     at: (i32, i32),
     d2: i64,
@@ -946,6 +977,40 @@ mod tests {
                 ratio <= most,
                 "{deg}°: {ratio} visited per changed cell > {most}"
             );
+        }
+    }
+
+    /// The two ways of the run loop's `Dc²` ([`DIRECT_D2`]) give the same
+    /// integers: the first and second differences stay exactly `u² + v²`
+    /// along runs of coordinates up to the table's fixed-point limit.
+    #[test]
+    fn dc2_differences_are_the_squares() {
+        let mut x = 0x2545_f491u32;
+        let mut next = |limit: i32| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (x % (2 * limit as u32)) as i32 - limit
+        };
+        for _ in 0..2000 {
+            // Starts within 2^28 and steps within 2^20: 200 steps stay
+            // inside the 2^29 the table allows.
+            let (u0, v0) = (next(1 << 28), next(1 << 28));
+            let (du, dv) = (next(1 << 20), next(1 << 20));
+            let step2 = wide_mul(du, du) + wide_mul(dv, dv);
+            let mut d2 = wide_mul(u0, u0) + wide_mul(v0, v0);
+            let mut e = 2 * (wide_mul(u0, du) + wide_mul(v0, dv)) + step2;
+            let (mut u, mut v) = (u0, v0);
+            for _ in 0..200 {
+                assert_eq!(
+                    d2,
+                    wide_mul(u, u) + wide_mul(v, v),
+                    "({u0}, {v0}) + k·({du}, {dv})"
+                );
+                (u, v) = (u + du, v + dv);
+                d2 += e;
+                e += 2 * step2;
+            }
         }
     }
 
