@@ -624,13 +624,20 @@ impl<'p> Scan<'p> {
         }
     }
 
-    /// Eq. 2 and 3 (as `FixedBands::occupancy`) for the cell `w` is at, then
-    /// step `w` to the next cell of the run: the lattice entry by two shifts
-    /// and a multiply-add, the band test on `Dc²`, the trust floor, and
-    /// `Dc²` advanced by two `i64` adds (its first and second differences,
-    /// exactly the next cell's `u² + v²`).
+    /// Eq. 2 and 3 (as `FixedBands::occupancy`) for the cell `w` is at,
+    /// then step `w` to the next cell of the run: the lattice entry by two
+    /// shifts and a multiply-add; for an entry inside the cone, the band
+    /// test on `Dc²` and the trust floor. `None` where the reading says
+    /// nothing (`q = 0.5`): outside the cone (entry 0.5, tested first: a
+    /// fifth to a third of the visited cells, which then skip the band
+    /// test) or beyond the occupied band. The same as testing `q != 0.5`
+    /// after the fact, since entries lie in `[0, 0.5]` and floors in `[0,
+    /// 0.5)` (both checked where they are set): inside the cone `max(o0,
+    /// floor) < 0.5`. `Dc²` comes from its first and second differences
+    /// (two `i64` adds, exactly the next cell's `u² + v²`) or, with
+    /// [`DIRECT_D2`], from the coordinates.
     #[inline(always)]
-    fn step(&self, w: &mut Walk) -> f32 {
+    fn step(&self, w: &mut Walk) -> Option<f32> {
         let t = &self.table;
         let (o0, d2) = if DIRECT_D2 {
             let (u, v) = w.at;
@@ -638,20 +645,21 @@ impl<'p> Scan<'p> {
         } else {
             (t.lookup_biased(w.at.0, w.at.1), w.d2)
         };
-        let q = if d2 <= self.bands.free {
-            max_nonnegative(o0, t.free_floor)
-        } else if d2 < self.bands.occupied {
-            1.0 - max_nonnegative(o0, t.occupied_floor)
-        } else {
-            0.5
-        };
         let (du, dv) = self.run.step;
         w.at = (w.at.0.wrapping_add(du), w.at.1.wrapping_add(dv));
         if !DIRECT_D2 {
             w.d2 = w.d2.wrapping_add(w.e);
             w.e = w.e.wrapping_add(2 * self.step2);
         }
-        q
+        if !carries_evidence(o0) {
+            None
+        } else if d2 <= self.bands.free {
+            Some(max_nonnegative(o0, t.free_floor))
+        } else if d2 < self.bands.occupied {
+            Some(1.0 - max_nonnegative(o0, t.occupied_floor))
+        } else {
+            None
+        }
     }
 
     /// Fuse a run of cells, the first at coordinates `start`; returns how
@@ -667,8 +675,7 @@ impl<'p> Scan<'p> {
         let mut w = self.walk(start);
         let mut updated = 0;
         for cell in cells {
-            let q = self.step(&mut w);
-            if carries_evidence(q) {
+            if let Some(q) = self.step(&mut w) {
                 fuse_evidence(cell, q, clamp);
                 updated += 1;
             }
