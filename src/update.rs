@@ -183,65 +183,311 @@ impl HalfPlane {
 }
 
 /// Which bound a half-plane puts on a line's run.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Side {
-    /// The run starts at `c0 + line·c1` or later.
+    /// The run starts at the cut's [`Lin`] or later.
     Lower,
-    /// The run ends at `c0 + line·c1` or earlier.
+    /// The run ends at the cut's [`Lin`] or earlier.
     Upper,
     /// The half-plane is parallel to the runs: the whole line is in it if
-    /// `c0 + line·c1 >= 0`, else none of it.
+    /// the cut's [`Lin`] is `>= 0`, else none of it.
     Whole,
 }
 
-/// A [`HalfPlane`] as a bound on the runs, in run cells and linear in the
-/// line number: two float operations per line instead of cutting the run
-/// in metres and converting.
+/// A value linear in the line number, `c0 + line·c1`: a run bound in run
+/// cells (one multiply-add per line instead of cutting the run in metres
+/// and converting).
 #[derive(Debug, Clone, Copy)]
-struct Cut {
-    side: Side,
+struct Lin {
     c0: f32,
     c1: f32,
 }
 
-impl Cut {
-    /// The cut of `plane` for lines at offset `d0 + line·cs` from the sensor
-    /// and a sensor at run cell `centre`.
+impl Lin {
+    /// A lower bound below every run: a side of [`Scan`] with fewer than
+    /// three cuts fills its other slots with it.
+    const NO_LOWER: Lin = Lin {
+        c0: -UNBOUNDED,
+        c1: 0.0,
+    };
+    /// An upper bound beyond every run.
+    const NO_UPPER: Lin = Lin {
+        c0: UNBOUNDED,
+        c1: 0.0,
+    };
+
+    /// The value on line `lf`.
     #[inline(always)]
-    fn new(plane: &HalfPlane, (d0, centre, cs, inv_cs): (f32, f32, f32, f32)) -> Self {
-        if plane.nx == 0.0 {
-            // ny·d + off >= 0.
-            return Cut {
-                side: Side::Whole,
+    fn at(&self, lf: f32) -> f32 {
+        self.c0 + mul(lf, self.c1)
+    }
+}
+
+/// A [`HalfPlane`] as a bound on the runs: its side and its value.
+#[inline(always)]
+fn cut(plane: &HalfPlane, (d0, centre, cs, inv_cs): (f32, f32, f32, f32)) -> (Side, Lin) {
+    if plane.nx == 0.0 {
+        // ny·d + off >= 0.
+        return (
+            Side::Whole,
+            Lin {
                 c0: plane.ny * d0 + plane.off,
                 c1: plane.ny * cs,
-            };
-        }
-        // nx·dx >= −(ny·d + off): dx bounded by −(ny·d + off)/nx, which is
-        // a lower bound for nx > 0 and an upper one for nx < 0.
-        let k = plane.inv_nx * inv_cs;
-        Cut {
-            side: if plane.nx > 0.0 {
-                Side::Lower
-            } else {
-                Side::Upper
             },
-            c0: centre - k * (plane.ny * d0 + plane.off),
-            c1: -k * plane.ny * cs,
+        );
+    }
+    // nx·dx >= −(ny·d + off): dx bounded by −(ny·d + off)/nx, which is a
+    // lower bound for nx > 0 and an upper one for nx < 0.
+    let k = plane.inv_nx * inv_cs;
+    let side = if plane.nx > 0.0 {
+        Side::Lower
+    } else {
+        Side::Upper
+    };
+    let lin = Lin {
+        c0: centre - k * (plane.ny * d0 + plane.off),
+        c1: -k * plane.ny * cs,
+    };
+    (side, lin)
+}
+
+/// The cuts of `planes` for lines at offset `d0 + line·cs` from the sensor
+/// and a sensor at run cell `centre` (`line0`), for the lines
+/// `first..=last` (`lines`, which [`Sorted`] narrows); `counts` counts the
+/// half-planes parallel to the runs and the bounds beyond a side's three
+/// slots (the tests read them).
+#[inline(always)]
+fn cuts(
+    planes: &[HalfPlane; 4],
+    line0: (f32, f32, f32, f32),
+    lines: &mut (i32, i32),
+    counts: &mut CutCounts,
+) -> Cuts {
+    Cuts::new(planes, line0, lines, counts)
+}
+
+/// The run bounds of this target: [`InOrder`] on a microcontroller or a
+/// core without an FPU, [`Sorted`] on hosted targets with one.
+#[cfg(not(any(
+    target_os = "none",
+    target_arch = "riscv32",
+    target_arch = "riscv64",
+    all(target_arch = "arm", not(target_abi = "eabihf"))
+)))]
+type Cuts = Sorted;
+/// The run bounds of this target (see the other definition).
+#[cfg(any(
+    target_os = "none",
+    target_arch = "riscv32",
+    target_arch = "riscv64",
+    all(target_arch = "arm", not(target_abi = "eabihf"))
+))]
+type Cuts = InOrder;
+
+/// The scan's run bounds on hosted targets with an FPU, sorted by side at
+/// set-up so that a line takes the largest of three lower bounds and the
+/// smallest of three upper ones, with no test of a bound's side per line:
+/// six multiply-adds and four `maxss`/`minss` on x86, no branch (x86
+/// `rig_cycles` 49,121 → 45,731 instructions, `beam10_45` 28,264 →
+/// 25,023). Not on microcontrollers: on a Cortex-M4F it saved 2.4–3.3 % of
+/// a rig cycle but took 32–120 bytes more stack, and without an FPU the
+/// unused slots' multiply-adds are library calls (the compiler turns the
+/// test that would skip them into a select).
+///
+/// Three slots per side are enough for [`bounds`]' four half-planes: the
+/// line behind the sensor and the tangent across the axis have exactly
+/// opposite normals (so opposite sides: neither is parallel to the runs,
+/// which go along the axis within 45° of the cone's); the two tangents of a
+/// wider cone lie on one side (their normals are within 45° of the cone's
+/// back, and the cone's axis within 45° of the runs' axis), and the cone's
+/// two edges, whose normals sum to `2 sin(half-angle)` times the axis with
+/// a sine of at least ½ there, not both on that side. A half-plane parallel
+/// to the runs ([`Side::Whole`]) narrows the range of lines instead. (The
+/// test `run_bounds_fit_their_slots` checks the count over headings and
+/// angles, and that both kinds of bounds give the same runs; were a fourth
+/// bound to come on one side, it would be dropped, which only widens the
+/// runs.)
+#[derive(Debug, Clone, Copy)]
+#[cfg_attr(
+    any(
+        target_os = "none",
+        target_arch = "riscv32",
+        target_arch = "riscv64",
+        all(target_arch = "arm", not(target_abi = "eabihf"))
+    ),
+    allow(dead_code)
+)]
+struct Sorted {
+    lower: [Lin; 3],
+    upper: [Lin; 3],
+}
+
+#[cfg_attr(
+    any(
+        target_os = "none",
+        target_arch = "riscv32",
+        target_arch = "riscv64",
+        all(target_arch = "arm", not(target_abi = "eabihf"))
+    ),
+    allow(dead_code)
+)]
+impl Sorted {
+    /// The cuts of `planes` (see [`cuts`]) into their sides' slots, and
+    /// `lines` narrowed to those inside the half-planes parallel to the
+    /// runs.
+    #[inline(always)]
+    fn new(
+        planes: &[HalfPlane; 4],
+        line0: (f32, f32, f32, f32),
+        lines: &mut (i32, i32),
+        counts: &mut CutCounts,
+    ) -> Self {
+        let mut cuts = Sorted {
+            lower: [Lin::NO_LOWER; 3],
+            upper: [Lin::NO_UPPER; 3],
+        };
+        let (mut lower, mut upper) = (0, 0);
+        for plane in planes {
+            let (side, lin) = cut(plane, line0);
+            let slot = match side {
+                Side::Lower => {
+                    lower += 1;
+                    cuts.lower.get_mut(lower - 1)
+                }
+                Side::Upper => {
+                    upper += 1;
+                    cuts.upper.get_mut(upper - 1)
+                }
+                Side::Whole => {
+                    counts.whole += 1;
+                    whole_lines(&lin, lines);
+                    continue;
+                }
+            };
+            match slot {
+                Some(slot) => *slot = lin,
+                None => counts.dropped += 1,
+            }
+        }
+        cuts
+    }
+
+    /// The run interval `[lo, hi]` (in run cells) on line `lf`: the
+    /// largest lower bound and the smallest upper one. No test of `lo >
+    /// hi`: the two roundings of [`Scan::run_range`] clamp into ranges one
+    /// apart, so an empty interval comes out as `first > last` whatever its
+    /// place (NaN, which the validated inputs never give, too: it rounds to
+    /// the far end of either range).
+    #[inline(always)]
+    fn range(&self, lf: f32) -> Option<(f32, f32)> {
+        let [l0, l1, l2] = &self.lower;
+        let [u0, u1, u2] = &self.upper;
+        Some((
+            fmax(fmax(l0.at(lf), l1.at(lf)), l2.at(lf)),
+            fmin(fmin(u0.at(lf), u1.at(lf)), u2.at(lf)),
+        ))
+    }
+}
+
+/// The scan's run bounds on microcontrollers and cores without an FPU: the
+/// four cuts in the order of [`bounds`], each applied by its side.
+#[derive(Debug, Clone, Copy)]
+#[cfg_attr(
+    not(any(
+        target_os = "none",
+        target_arch = "riscv32",
+        target_arch = "riscv64",
+        all(target_arch = "arm", not(target_abi = "eabihf"))
+    )),
+    allow(dead_code)
+)]
+struct InOrder {
+    cuts: [(Side, Lin); 4],
+}
+
+#[cfg_attr(
+    not(any(
+        target_os = "none",
+        target_arch = "riscv32",
+        target_arch = "riscv64",
+        all(target_arch = "arm", not(target_abi = "eabihf"))
+    )),
+    allow(dead_code)
+)]
+impl InOrder {
+    /// The cuts of `planes` (see [`cuts`]), in their order.
+    #[inline(always)]
+    fn new(
+        planes: &[HalfPlane; 4],
+        line0: (f32, f32, f32, f32),
+        _: &mut (i32, i32),
+        _: &mut CutCounts,
+    ) -> Self {
+        InOrder {
+            cuts: [
+                cut(&planes[0], line0),
+                cut(&planes[1], line0),
+                cut(&planes[2], line0),
+                cut(&planes[3], line0),
+            ],
         }
     }
 
-    /// Narrow the run interval `[lo, hi]` on line `lf` (the line number);
-    /// `false` if the line misses the half-plane altogether.
+    /// The run interval `[lo, hi]` on line `lf`, `None` if a half-plane
+    /// parallel to the runs leaves the line out or the interval is empty.
     #[inline(always)]
-    fn narrow(&self, lf: f32, lo: &mut f32, hi: &mut f32) -> bool {
-        let b = self.c0 + mul(lf, self.c1);
-        match self.side {
-            Side::Lower => *lo = fmax(*lo, b),
-            Side::Upper => *hi = fmin(*hi, b),
-            Side::Whole => return le(0.0, b),
+    fn range(&self, lf: f32) -> Option<(f32, f32)> {
+        let (mut lo, mut hi) = (-UNBOUNDED, UNBOUNDED);
+        // Each cut by a constant index, not by iterating the array: a loop
+        // over it would keep the whole `Scan` in memory (and its fields in
+        // registers and spill slots too).
+        if !(narrow(&self.cuts[0], lf, &mut lo, &mut hi)
+            && narrow(&self.cuts[1], lf, &mut lo, &mut hi)
+            && narrow(&self.cuts[2], lf, &mut lo, &mut hi)
+            && narrow(&self.cuts[3], lf, &mut lo, &mut hi))
+        {
+            return None;
         }
-        true
+        if gt(lo, hi) {
+            return None;
+        }
+        Some((lo, hi))
+    }
+}
+
+/// Narrow the run interval `[lo, hi]` by `cut` on line `lf`; `false` if
+/// the line misses the half-plane altogether.
+#[inline(always)]
+fn narrow((side, lin): &(Side, Lin), lf: f32, lo: &mut f32, hi: &mut f32) -> bool {
+    match side {
+        Side::Lower => *lo = fmax(*lo, lin.at(lf)),
+        Side::Upper => *hi = fmin(*hi, lin.at(lf)),
+        Side::Whole => return le(0.0, lin.at(lf)),
+    }
+    true
+}
+
+/// What [`cuts`] did with a scan's half-planes, beyond filling the
+/// slots: how many were parallel to the runs, and how many found their
+/// side's slots full (none: see [`Cuts`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct CutCounts {
+    whole: usize,
+    dropped: usize,
+}
+
+/// Narrow the lines `first..=last` to those where `lin >= 0` (a
+/// half-plane parallel to the runs): `lin` is monotonic in the line (so is
+/// its rounding), so those lines are one interval, found from both ends.
+/// Only for a cone edge or tangent exactly parallel to the runs; at most
+/// one step per line of the scan.
+fn whole_lines(lin: &Lin, (first, last): &mut (i32, i32)) {
+    let inside = |line: i32| le(0.0, lin.at(line as f32));
+    while *first <= *last && !inside(*first) {
+        *first += 1;
+    }
+    while *last >= *first && !inside(*last) {
+        *last -= 1;
     }
 }
 
@@ -447,9 +693,9 @@ fn back(anchor: (i32, i32), run: &Axis, line: &Axis) -> (i32, i32) {
 struct Scan<'p> {
     table: Table<'p>,
     bands: FixedBands,
-    /// The four half-planes of [`bounds`] as bounds on the run, in run
-    /// cells, linear in the line number.
-    cuts: [Cut; 4],
+    /// The half-planes of [`bounds`] as bounds on the run, in run cells,
+    /// linear in the line number.
+    cuts: Cuts,
     slack: i32,
     run: Axis,
     line: Axis,
@@ -460,6 +706,9 @@ struct Scan<'p> {
     /// `|run step|²` in fixed point: the second difference of `Dc²` along
     /// a run.
     step2: i64,
+    /// What the set-up did with the half-planes (for the tests).
+    #[cfg(test)]
+    counts: CutCounts,
 }
 
 impl<'p> Scan<'p> {
@@ -531,14 +780,13 @@ impl<'p> Scan<'p> {
         // (mirrored with the axes: left and right swap).
         let line0 = (d0, centre, cs, inv_cs);
         let planes = bounds((hs, hc), mirror, t, radius, rot);
-        let cuts = [
-            Cut::new(&planes[0], line0),
-            Cut::new(&planes[1], line0),
-            Cut::new(&planes[2], line0),
-            Cut::new(&planes[3], line0),
-        ];
+        let mut lines = (first, last);
+        let mut counts = CutCounts::default();
+        let cuts = cuts(&planes, line0, &mut lines, &mut counts);
         let step2 = wide_mul(run.step.0, run.step.0) + wide_mul(run.step.1, run.step.1);
         let scan = Scan {
+            #[cfg(test)]
+            counts,
             step2,
             table,
             bands: bands.fixed(table.scale),
@@ -555,28 +803,14 @@ impl<'p> Scan<'p> {
                 &line,
             ),
         };
-        (scan, first, last)
+        (scan, lines.0, lines.1)
     }
 
     /// The cells `[lo, hi]` to visit in line `line` (`None` if none),
     /// clamped to `slack` cells around the map.
     #[inline(always)]
     fn run_range(&self, line: i32) -> Option<(i32, i32)> {
-        let lf = line as f32;
-        let (mut lo, mut hi) = (-UNBOUNDED, UNBOUNDED);
-        // Each cut by a constant index, not by iterating the array: a loop
-        // over it would keep the whole `Scan` in memory (and its fields in
-        // registers and spill slots too).
-        if !(self.cuts[0].narrow(lf, &mut lo, &mut hi)
-            && self.cuts[1].narrow(lf, &mut lo, &mut hi)
-            && self.cuts[2].narrow(lf, &mut lo, &mut hi)
-            && self.cuts[3].narrow(lf, &mut lo, &mut hi))
-        {
-            return None;
-        }
-        if gt(lo, hi) {
-            return None;
-        }
+        let (lo, hi) = self.cuts.range(line as f32)?;
         let len = self.run.len;
         let first = ceil_index(lo, -self.slack, len + self.slack + 1);
         let last = floor_index(hi, -self.slack - 1, len + self.slack);
@@ -865,21 +1099,25 @@ mod tests {
             FieldOfView::new(3.0, 1.0f32.to_radians(), 0.0).unwrap(),
             FieldOfView::new(1.0, core::f32::consts::PI, 0.0).unwrap(),
         ];
+        let mut parallel = 0;
         for fov in fovs {
             for (cs, k) in [(0.1f32, 1u32), (0.05, 2), (0.07, 3)] {
                 let p: Pattern<8000> = Pattern::new(&fov, cs, k).unwrap();
                 let pr = p.as_ref();
                 let geo = Geometry::new(cs, -0.3, 0.2).unwrap();
-                for n in 0..24 {
+                for n in 0..32 {
                     let f = n as f32;
-                    // Some sensors near the map's edges, some headings exact.
+                    // Some sensors near the map's edges, some headings exact,
+                    // some along the half-angle (a cone edge exactly along
+                    // the runs: a half-plane parallel to them).
                     let sensor = Pose::new(
                         -0.3 + cs * (3.0 + 37.0 * libm::fabsf(libm::sinf(1.7 * f))),
                         0.2 + cs * (2.0 + 30.0 * libm::fabsf(libm::cosf(2.3 * f))),
-                        if n % 4 == 0 {
-                            f * core::f32::consts::FRAC_PI_2
-                        } else {
-                            f * 0.77
+                        match n % 8 {
+                            0 | 4 => f * core::f32::consts::FRAC_PI_2,
+                            1 => 0.5 * fov.angle(),
+                            5 => -0.5 * fov.angle(),
+                            _ => f * 0.77,
                         },
                     );
                     for reading in [Reading::NoEcho, Reading::Echo(0.6 * fov.max_range())] {
@@ -890,6 +1128,7 @@ mod tests {
                         let bands = Bands::new(reading, cs).unwrap();
                         let (scan, _, _) =
                             Scan::new(&pr, grid.layout(), &sensor, sincos(sensor.theta), &bands);
+                        parallel += scan.counts.whole;
                         let along_x = scan.run.stride == 1;
                         let mut want = 0;
                         for iy in 0..40i32 {
@@ -911,6 +1150,66 @@ mod tests {
                 }
             }
         }
+        // The headings along the half-angle did give half-planes parallel
+        // to the runs (so the line narrowing was checked above).
+        assert!(parallel > 0, "no half-plane parallel to the runs");
+    }
+
+    /// Each side of the run bounds needs at most its three slots, over
+    /// headings (exact quarter and eighth turns and the half-angle among
+    /// them) and cones from 0.02° to 180°, on both scan orientations.
+    #[test]
+    fn run_bounds_fit_their_slots() {
+        use core::f32::consts::{FRAC_PI_4, PI};
+        let line0 = (0.35f32, 12.25, 0.1, 10.0);
+        let mut parallel = 0;
+        for deg in [
+            0.02f32, 1.0, 20.0, 59.9, 60.0, 60.1, 90.0, 120.0, 179.9, 180.0,
+        ] {
+            let half = 0.5 * deg.to_radians();
+            let (hs, hc) = sincos(half);
+            let mut headings: [f32; 1016] = [0.0; 1016];
+            for (k, h) in headings.iter_mut().enumerate() {
+                *h = match k {
+                    0..1000 => -PI + 2.0 * PI * k as f32 / 1000.0,
+                    1000..1008 => (k - 1004) as f32 * FRAC_PI_4,
+                    1008..1012 => (k - 1010) as f32 * FRAC_PI_4 + half,
+                    _ => (k - 1014) as f32 * FRAC_PI_4 - half,
+                };
+            }
+            for theta in headings {
+                let (sin, cos) = sincos(theta);
+                // As `Scan::new`.
+                let along_x = cos.abs() >= sin.abs();
+                let rot = if along_x { (sin, cos) } else { (cos, sin) };
+                let mirror = if along_x { 1.0 } else { -1.0 };
+                let planes = bounds((hs, hc), mirror, 0.075, 2.2, rot);
+                let mut lines = (-30, 30);
+                let mut counts = CutCounts::default();
+                cuts(&planes, line0, &mut lines, &mut counts);
+                assert_eq!(counts.dropped, 0, "{deg}° at {theta}");
+                parallel += counts.whole;
+                // Both kinds of run bounds give the same runs.
+                let mut sorted_lines = (-30, 30);
+                let sorted = Sorted::new(&planes, line0, &mut sorted_lines, &mut counts);
+                let in_order = InOrder::new(&planes, line0, &mut (-30, 30), &mut counts);
+                let runs = |range: Option<(f32, f32)>| {
+                    let (lo, hi) = range?;
+                    let (first, last) = (ceil_index(lo, -40, 65), floor_index(hi, -41, 64));
+                    (first <= last).then_some((first, last))
+                };
+                for line in -30..=30 {
+                    let lf = line as f32;
+                    let kept = (sorted_lines.0..=sorted_lines.1).contains(&line);
+                    assert_eq!(
+                        runs(sorted.range(lf).filter(|_| kept)),
+                        runs(in_order.range(lf)),
+                        "{deg}° at {theta}, line {line}"
+                    );
+                }
+            }
+        }
+        assert!(parallel > 0, "no half-plane parallel to the runs");
     }
 
     /// The cells a scan visits (its runs clipped to the map), counted as
