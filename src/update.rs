@@ -1172,9 +1172,9 @@ mod tests {
             for (k, h) in headings.iter_mut().enumerate() {
                 *h = match k {
                     0..1000 => -PI + 2.0 * PI * k as f32 / 1000.0,
-                    1000..1008 => (k - 1004) as f32 * FRAC_PI_4,
-                    1008..1012 => (k - 1010) as f32 * FRAC_PI_4 + half,
-                    _ => (k - 1014) as f32 * FRAC_PI_4 - half,
+                    1000..1008 => (k as f32 - 1004.0) * FRAC_PI_4,
+                    1008..1012 => (k as f32 - 1010.0) * FRAC_PI_4 + half,
+                    _ => (k as f32 - 1014.0) * FRAC_PI_4 - half,
                 };
             }
             for theta in headings {
