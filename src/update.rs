@@ -308,29 +308,15 @@ type Cuts = InOrder;
 /// bound to come on one side, it would be dropped, which only widens the
 /// runs.)
 #[derive(Debug, Clone, Copy)]
-#[cfg_attr(
-    any(
-        target_os = "none",
-        target_arch = "riscv32",
-        target_arch = "riscv64",
-        all(target_arch = "arm", not(target_abi = "eabihf"))
-    ),
-    allow(dead_code)
-)]
+// Each kind of bounds is used on its own targets, and both in the tests.
+#[cfg_attr(not(test), allow(dead_code))]
 struct Sorted {
     lower: [Lin; 3],
     upper: [Lin; 3],
 }
 
-#[cfg_attr(
-    any(
-        target_os = "none",
-        target_arch = "riscv32",
-        target_arch = "riscv64",
-        all(target_arch = "arm", not(target_abi = "eabihf"))
-    ),
-    allow(dead_code)
-)]
+// Each kind of bounds is used on its own targets, and both in the tests.
+#[cfg_attr(not(test), allow(dead_code))]
 impl Sorted {
     /// The cuts of `planes` (see [`cuts`]) into their sides' slots, and
     /// `lines` narrowed to those inside the half-planes parallel to the
@@ -392,28 +378,14 @@ impl Sorted {
 /// The scan's run bounds on microcontrollers and cores without an FPU: the
 /// four cuts in the order of [`bounds`], each applied by its side.
 #[derive(Debug, Clone, Copy)]
-#[cfg_attr(
-    not(any(
-        target_os = "none",
-        target_arch = "riscv32",
-        target_arch = "riscv64",
-        all(target_arch = "arm", not(target_abi = "eabihf"))
-    )),
-    allow(dead_code)
-)]
+// Each kind of bounds is used on its own targets, and both in the tests.
+#[cfg_attr(not(test), allow(dead_code))]
 struct InOrder {
     cuts: [(Side, Lin); 4],
 }
 
-#[cfg_attr(
-    not(any(
-        target_os = "none",
-        target_arch = "riscv32",
-        target_arch = "riscv64",
-        all(target_arch = "arm", not(target_abi = "eabihf"))
-    )),
-    allow(dead_code)
-)]
+// Each kind of bounds is used on its own targets, and both in the tests.
+#[cfg_attr(not(test), allow(dead_code))]
 impl InOrder {
     /// The cuts of `planes` (see [`cuts`]), in their order.
     #[inline(always)]
