@@ -166,7 +166,7 @@ impl HalfPlane {
 
     /// Narrow the run interval `[lo, hi]` of `dx` on the line at offset `dy`.
     /// Returns `false` if the line misses the half-plane altogether.
-    /// (The tests' reference for [`Cut`].)
+    /// (The tests' reference for the run bounds.)
     #[cfg(test)]
     fn cut(&self, dy: f32, lo: &mut f32, hi: &mut f32) -> bool {
         // nx·dx >= rhs
@@ -204,7 +204,7 @@ struct Lin {
 }
 
 impl Lin {
-    /// A lower bound below every run: a side of [`Scan`] with fewer than
+    /// A lower bound below every run: a side of [`Sorted`] with fewer than
     /// three cuts fills its other slots with it.
     const NO_LOWER: Lin = Lin {
         c0: -UNBOUNDED,
@@ -220,6 +220,13 @@ impl Lin {
     #[inline(always)]
     fn at(&self, lf: f32) -> f32 {
         self.c0 + mul(lf, self.c1)
+    }
+
+    /// For a half-plane parallel to the runs ([`Side::Whole`]): whether
+    /// line `lf` lies in it.
+    #[inline(always)]
+    fn holds(&self, lf: f32) -> bool {
+        le(0.0, self.at(lf))
     }
 }
 
@@ -251,21 +258,6 @@ fn cut(plane: &HalfPlane, (d0, centre, cs, inv_cs): (f32, f32, f32, f32)) -> (Si
     (side, lin)
 }
 
-/// The cuts of `planes` for lines at offset `d0 + line·cs` from the sensor
-/// and a sensor at run cell `centre` (`line0`), for the lines
-/// `first..=last` (`lines`, which [`Sorted`] narrows); `counts` counts the
-/// half-planes parallel to the runs and the bounds beyond a side's three
-/// slots (the tests read them).
-#[inline(always)]
-fn cuts(
-    planes: &[HalfPlane; 4],
-    line0: (f32, f32, f32, f32),
-    lines: &mut (i32, i32),
-    counts: &mut CutCounts,
-) -> Cuts {
-    Cuts::new(planes, line0, lines, counts)
-}
-
 /// The run bounds of this target: [`InOrder`] on a microcontroller or a
 /// core without an FPU, [`Sorted`] on hosted targets with one.
 #[cfg(not(any(
@@ -289,7 +281,7 @@ type Cuts = InOrder;
 /// smallest of three upper ones, with no test of a bound's side per line:
 /// six multiply-adds and four `maxss`/`minss` on x86, no branch (x86
 /// `rig_cycles` 49,121 → 45,731 instructions, `beam10_45` 28,264 →
-/// 25,023). Not on microcontrollers: on a Cortex-M4F it saved 2.4–3.3 % of
+/// 25,022). Not on microcontrollers: on a Cortex-M4F it saved 2.4–3.3 % of
 /// a rig cycle but took 32–120 bytes more stack, and without an FPU the
 /// unused slots' multiply-adds are library calls (the compiler turns the
 /// test that would skip them into a select).
@@ -318,9 +310,12 @@ struct Sorted {
 // Each kind of bounds is used on its own targets, and both in the tests.
 #[cfg_attr(not(test), allow(dead_code))]
 impl Sorted {
-    /// The cuts of `planes` (see [`cuts`]) into their sides' slots, and
-    /// `lines` narrowed to those inside the half-planes parallel to the
-    /// runs.
+    /// The cuts of `planes` for lines at offset `d0 + line·cs` from the
+    /// sensor and a sensor at run cell `centre` (`line0`), into their sides'
+    /// slots, and the lines `first..=last` (`lines`) narrowed to those
+    /// inside the half-planes parallel to the runs; `counts` counts those
+    /// half-planes and the bounds beyond a side's three slots (the tests
+    /// read them).
     #[inline(always)]
     fn new(
         planes: &[HalfPlane; 4],
@@ -387,7 +382,9 @@ struct InOrder {
 // Each kind of bounds is used on its own targets, and both in the tests.
 #[cfg_attr(not(test), allow(dead_code))]
 impl InOrder {
-    /// The cuts of `planes` (see [`cuts`]), in their order.
+    /// The cuts of `planes`, as [`Sorted::new`] takes them, in their order
+    /// (the lines stay: each line tests the half-planes parallel to the
+    /// runs).
     #[inline(always)]
     fn new(
         planes: &[HalfPlane; 4],
@@ -434,14 +431,14 @@ fn narrow((side, lin): &(Side, Lin), lf: f32, lo: &mut f32, hi: &mut f32) -> boo
     match side {
         Side::Lower => *lo = fmax(*lo, lin.at(lf)),
         Side::Upper => *hi = fmin(*hi, lin.at(lf)),
-        Side::Whole => return le(0.0, lin.at(lf)),
+        Side::Whole => return lin.holds(lf),
     }
     true
 }
 
-/// What [`cuts`] did with a scan's half-planes, beyond filling the
+/// What [`Sorted::new`] did with a scan's half-planes, beyond filling the
 /// slots: how many were parallel to the runs, and how many found their
-/// side's slots full (none: see [`Cuts`]).
+/// side's slots full (none: see [`Sorted`]).
 #[derive(Debug, Clone, Copy, Default)]
 struct CutCounts {
     whole: usize,
@@ -454,11 +451,10 @@ struct CutCounts {
 /// Only for a cone edge or tangent exactly parallel to the runs; at most
 /// one step per line of the scan.
 fn whole_lines(lin: &Lin, (first, last): &mut (i32, i32)) {
-    let inside = |line: i32| le(0.0, lin.at(line as f32));
-    while *first <= *last && !inside(*first) {
+    while *first <= *last && !lin.holds(*first as f32) {
         *first += 1;
     }
-    while *last >= *first && !inside(*last) {
+    while *last >= *first && !lin.holds(*last as f32) {
         *last -= 1;
     }
 }
@@ -754,7 +750,7 @@ impl<'p> Scan<'p> {
         let planes = bounds((hs, hc), mirror, t, radius, rot);
         let mut lines = (first, last);
         let mut counts = CutCounts::default();
-        let cuts = cuts(&planes, line0, &mut lines, &mut counts);
+        let cuts = Cuts::new(&planes, line0, &mut lines, &mut counts);
         let step2 = wide_mul(run.step.0, run.step.0) + wide_mul(run.step.1, run.step.1);
         let scan = Scan {
             #[cfg(test)]
@@ -1158,7 +1154,7 @@ mod tests {
                 let planes = bounds((hs, hc), mirror, 0.075, 2.2, rot);
                 let mut lines = (-30, 30);
                 let mut counts = CutCounts::default();
-                cuts(&planes, line0, &mut lines, &mut counts);
+                Cuts::new(&planes, line0, &mut lines, &mut counts);
                 assert_eq!(counts.dropped, 0, "{deg}° at {theta}");
                 parallel += counts.whole;
                 // Both kinds of run bounds give the same runs.
