@@ -28,7 +28,7 @@
 //! rounding; both per visited cell of an update.
 
 use crate::Clamp;
-use crate::bayes::{SKIP_BOUND_CELLS, pushes_past};
+use crate::bayes::pushes_past;
 
 mod sealed {
     pub trait Sealed {}
@@ -53,15 +53,24 @@ pub trait Cell: Copy + PartialEq + core::fmt::Debug + sealed::Sealed {
     /// one step toward `p` if it would otherwise stay `old` although
     /// `p != was`.
     fn write(p: f32, old: Self, was: f32, clamp: &Clamp) -> Self;
+    /// Whether the cell is stored on `clamp`'s lower bound, on the stored
+    /// form, before any read: the bound's own bits for `f32` (a value
+    /// stored out of range is not on the bound, and the update writes the
+    /// bound into it), code 0 for a compact cell. One comparison.
+    fn on_lower(self, clamp: &Clamp) -> bool;
+    /// Whether the cell is stored on `clamp`'s upper bound: the bound's
+    /// bits for `f32`, code `2M` for a compact cell (not the spare top
+    /// code). One comparison.
+    fn on_upper(self, clamp: &Clamp) -> bool;
     /// Whether the cell is stored on the bound that `reading` (in `[0, 1]`)
     /// pushes against: the lower bound and `reading < 0.5`, or the upper
     /// one and `reading > 0.5`. Eq. 5 and the clamp then store the cell as
     /// it is, so the update loop skips them (see `bayes::pushes_past`).
-    /// On the stored form, before any read: the bound's own bits for `f32`
-    /// (a value stored out of range is not on the bound, and the update
-    /// writes the bound into it), code 0 or `2M` for a compact cell (not
-    /// the spare top code). Two comparisons.
-    fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool;
+    /// Two comparisons.
+    #[inline(always)]
+    fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool {
+        pushes_past(self.on_lower(clamp), self.on_upper(clamp), reading)
+    }
 }
 
 impl Cell for f32 {
@@ -80,13 +89,13 @@ impl Cell for f32 {
     }
 
     #[inline(always)]
-    fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool {
-        let p = self.to_bits();
-        pushes_past(
-            p == clamp.lower().to_bits(),
-            p == clamp.upper().to_bits(),
-            reading,
-        )
+    fn on_lower(self, clamp: &Clamp) -> bool {
+        self.to_bits() == clamp.lower().to_bits()
+    }
+
+    #[inline(always)]
+    fn on_upper(self, clamp: &Clamp) -> bool {
+        self.to_bits() == clamp.upper().to_bits()
     }
 }
 
@@ -107,14 +116,23 @@ pub(crate) fn fuse_into<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
 /// `1 − q` is exact; below, its rounding error of at most `2^-25` is lost
 /// in rounding the sum to 1), so Eq. 5 returns `q` itself (a pattern's
 /// `q` is 0 or at least `5e-6`, never subnormal, so `q/2` is exact).
+#[cfg(test)]
 #[inline(always)]
 pub(crate) fn fuse_evidence<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
     // On a microcontroller (`bayes::SKIP_BOUND_CELLS`), a cell stored on
     // the bound the reading pushes against stays on it
     // (`Cell::stays_on_bound`): no read, no division, no write.
-    if SKIP_BOUND_CELLS && cell.stays_on_bound(q, clamp) {
+    if crate::bayes::SKIP_BOUND_CELLS && cell.stays_on_bound(q, clamp) {
         return;
     }
+    fuse_evidence_unskipped(cell, q, clamp);
+}
+
+/// [`fuse_evidence`] without the skip: for a caller that has made the
+/// bound test itself (the update loop, which knows from the band which
+/// bound a reading pushes against).
+#[inline(always)]
+pub(crate) fn fuse_evidence_unskipped<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
     let was = cell.read(clamp);
     *cell = C::write(clamp.fuse_evidence(was, q), *cell, was, clamp);
 }
@@ -191,8 +209,13 @@ impl Cell for P16 {
     }
 
     #[inline(always)]
-    fn stays_on_bound(self, reading: f32, _clamp: &Clamp) -> bool {
-        pushes_past(self.0 == 0, self.0 == 2 * 32_767, reading)
+    fn on_lower(self, _clamp: &Clamp) -> bool {
+        self.0 == 0
+    }
+
+    #[inline(always)]
+    fn on_upper(self, _clamp: &Clamp) -> bool {
+        self.0 == 2 * 32_767
     }
 }
 
@@ -213,8 +236,13 @@ impl Cell for P8 {
     }
 
     #[inline(always)]
-    fn stays_on_bound(self, reading: f32, _clamp: &Clamp) -> bool {
-        pushes_past(self.0 == 0, self.0 == 2 * 127, reading)
+    fn on_lower(self, _clamp: &Clamp) -> bool {
+        self.0 == 0
+    }
+
+    #[inline(always)]
+    fn on_upper(self, _clamp: &Clamp) -> bool {
+        self.0 == 2 * 127
     }
 }
 

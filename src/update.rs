@@ -40,8 +40,8 @@
 //! off-map part of a cone costs nothing per cell (a count of the cells it
 //! would have changed would have to walk them).
 
-use crate::bayes::{carries_evidence, max_nonnegative, mul};
-use crate::cell::{Cell, fuse_evidence};
+use crate::bayes::{SKIP_BOUND_CELLS, carries_evidence, max_nonnegative, mul};
+use crate::cell::{Cell, fuse_evidence_unskipped};
 use crate::classify::{Bands, FixedBands, Reading};
 use crate::grid::GridViewMut;
 use crate::grid::Layout;
@@ -826,20 +826,13 @@ impl<'p> Scan<'p> {
         }
     }
 
-    /// Eq. 2 and 3 (as `FixedBands::occupancy`) for the cell `w` is at,
-    /// then step `w` to the next cell of the run: the lattice entry by two
-    /// shifts and a multiply-add; for an entry inside the cone, the band
-    /// test on `Dc²` and the trust floor. `None` where the reading says
-    /// nothing (`q = 0.5`): outside the cone (entry 0.5, tested first: a
-    /// fifth to a third of the visited cells, which then skip the band
-    /// test) or beyond the occupied band. The same as testing `q != 0.5`
-    /// after the fact, since entries lie in `[0, 0.5]` and floors in `[0,
-    /// 0.5)` (both checked where they are set): inside the cone `max(o0,
-    /// floor) < 0.5`. `Dc²` comes from its first and second differences
-    /// (two `i64` adds, exactly the next cell's `u² + v²`) or, with
-    /// [`DIRECT_D2`], from the coordinates.
+    /// The lattice entry `Occup0` and `Dc²` of the cell `w` is at, then
+    /// step `w` to the next cell of the run: the entry by two shifts and a
+    /// multiply-add (0.5 outside the table); `Dc²` from its first and
+    /// second differences (two `i64` adds, exactly the next cell's
+    /// `u² + v²`) or, with [`DIRECT_D2`], from the coordinates.
     #[inline(always)]
-    fn step(&self, w: &mut Walk) -> Option<f32> {
+    fn step(&self, w: &mut Walk) -> (f32, i64) {
         let t = &self.table;
         let (o0, d2) = if DIRECT_D2 {
             let (u, v) = w.at;
@@ -853,20 +846,11 @@ impl<'p> Scan<'p> {
             w.d2 = w.d2.wrapping_add(w.e);
             w.e = w.e.wrapping_add(2 * self.step2);
         }
-        if !carries_evidence(o0) {
-            None
-        } else if d2 <= self.bands.free {
-            Some(max_nonnegative(o0, t.free_floor))
-        } else if d2 < self.bands.occupied {
-            Some(1.0 - max_nonnegative(o0, t.occupied_floor))
-        } else {
-            None
-        }
+        (o0, d2)
     }
 
     /// Fuse a run of cells, the first at coordinates `start`; returns how
-    /// many changed evidence. Per cell, [`Scan::step`] and, for a cell with
-    /// evidence, Eq. 5 on the stored probability.
+    /// many changed evidence. Per cell, [`Scan::step`], then [`fuse_cell`].
     #[inline(always)]
     fn fuse_run<'c, C: Cell + 'c>(
         &self,
@@ -874,15 +858,94 @@ impl<'p> Scan<'p> {
         start: (i32, i32),
         clamp: &Clamp,
     ) -> usize {
+        let t = &self.table;
+        let floors = (t.free_floor, t.occupied_floor);
         let mut w = self.walk(start);
         let mut updated = 0;
         for cell in cells {
-            if let Some(q) = self.step(&mut w) {
-                fuse_evidence(cell, q, clamp);
+            let (o0, d2) = self.step(&mut w);
+            if fuse_cell::<C, SKIP_BOUND_CELLS>(cell, o0, d2, &self.bands, floors, clamp) {
                 updated += 1;
             }
         }
         updated
+    }
+}
+
+/// Eq. 2, 3 and 5 for one cell whose pattern entry is `o0` at `Dc² = d2`
+/// (fixed point), with the trust floors `(free, occupied)`; whether the
+/// reading carries evidence there.
+///
+/// A cell says nothing (`q = 0.5`) outside the cone (entry 0.5, tested
+/// first: a fifth to a third of the visited cells, which then skip the band
+/// test) or beyond the occupied band. The same as testing `q != 0.5` after
+/// the fact, since entries lie in `[0, 0.5]` and floors in `[0, 0.5)` (both
+/// checked where they are set): inside the cone `max(o0, floor) < 0.5`. For
+/// the same reason the band tells which bound Eq. 5 pushes a cell toward:
+/// the lower one in the free band (`q = max(o0, floor) < 0.5`), the upper
+/// one in the occupied band (`q = 1 − max(o0, floor) > 0.5`). So with
+/// `SKIP` (on a microcontroller, [`SKIP_BOUND_CELLS`]) a cell stored on
+/// that one bound is left as it is before `q` is formed: the cells
+/// `Cell::stays_on_bound` would skip, with one comparison instead of three
+/// and no trust floor. Both forms store the same bits (tested); without
+/// `SKIP` it is the form x86 runs fastest (the one-sided form's extra
+/// branch cost it 5 % of the instructions).
+#[inline(always)]
+fn fuse_cell<C: Cell, const SKIP: bool>(
+    cell: &mut C,
+    o0: f32,
+    d2: i64,
+    bands: &FixedBands,
+    (free_floor, occupied_floor): (f32, f32),
+    clamp: &Clamp,
+) -> bool {
+    if !SKIP {
+        return match evidence(o0, d2, bands, (free_floor, occupied_floor)) {
+            Some(q) => {
+                fuse_evidence_unskipped(cell, q, clamp);
+                true
+            }
+            None => false,
+        };
+    }
+    if !carries_evidence(o0) {
+        return false;
+    }
+    let q = if d2 <= bands.free {
+        if SKIP && cell.on_lower(clamp) {
+            return true;
+        }
+        max_nonnegative(o0, free_floor)
+    } else if d2 < bands.occupied {
+        if SKIP && cell.on_upper(clamp) {
+            return true;
+        }
+        1.0 - max_nonnegative(o0, occupied_floor)
+    } else {
+        return false;
+    };
+    fuse_evidence_unskipped(cell, q, clamp);
+    true
+}
+
+/// Eq. 2 and 3 for a cell whose entry is `o0` at `Dc² = d2`: the
+/// reading's occupancy `q`, `None` where it says nothing (see
+/// [`fuse_cell`]).
+#[inline(always)]
+fn evidence(
+    o0: f32,
+    d2: i64,
+    bands: &FixedBands,
+    (free_floor, occupied_floor): (f32, f32),
+) -> Option<f32> {
+    if !carries_evidence(o0) {
+        None
+    } else if d2 <= bands.free {
+        Some(max_nonnegative(o0, free_floor))
+    } else if d2 < bands.occupied {
+        Some(1.0 - max_nonnegative(o0, occupied_floor))
+    } else {
+        None
     }
 }
 
@@ -994,6 +1057,76 @@ pub(crate) fn apply_rotated<C: Cell>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The one-sided bound test of the microcontrollers' loop (`SKIP`)
+    /// stores the same bits and counts the same cells as the host's form,
+    /// for every cell type, cells on and off the bounds (out-of-range and
+    /// NaN `f32` cells, compact cells' spare top codes), entries inside and
+    /// outside the cone, trust floors, and `Dc²` in each band of an echo, a
+    /// free-to and a no-echo reading.
+    #[test]
+    fn one_sided_skip_stores_what_the_full_step_stores() {
+        use crate::cell::{P8, P16};
+        fn check<C: Cell>(cells: &[C], clamp: &Clamp, bits: impl Fn(C) -> u32) {
+            let entries = [0.0f32, -0.0, 5e-6, 0.1, 0.25, 0.4999, 0.499_999_97, 0.5];
+            let floors = [(0.0f32, 0.0f32), (0.1, 0.2), (0.4999, 0.3), (-0.0, 0.0)];
+            // An echo's bands (free ≤ 100, occupied < 400), a free-to
+            // reading's (equal) and a no-echo reading's (unbounded).
+            let bands = [
+                (100i64, 400i64),
+                (100, 100),
+                (-1, 400),
+                (i64::MAX, i64::MAX),
+            ];
+            let mut skipped = 0;
+            for &cell in cells {
+                for &o0 in &entries {
+                    for &fl in &floors {
+                        for &(free, occupied) in &bands {
+                            let b = FixedBands { free, occupied };
+                            for d2 in [0i64, 99, 100, 101, 399, 400, 401, i64::MAX] {
+                                let (mut a, mut h) = (cell, cell);
+                                let ea = fuse_cell::<C, true>(&mut a, o0, d2, &b, fl, clamp);
+                                let eh = fuse_cell::<C, false>(&mut h, o0, d2, &b, fl, clamp);
+                                assert_eq!(ea, eh, "{cell:?} {o0} {fl:?} {free} {occupied} {d2}");
+                                assert_eq!(
+                                    bits(a),
+                                    bits(h),
+                                    "{cell:?} {o0} {fl:?} {free} {occupied} {d2}"
+                                );
+                                let on_bound = cell.on_lower(clamp) || cell.on_upper(clamp);
+                                skipped += usize::from(ea && on_bound && bits(a) == bits(cell));
+                            }
+                        }
+                    }
+                }
+            }
+            // Cells on a bound are among them, so the skip was taken.
+            assert!(skipped > 0);
+        }
+        for clamp in [Clamp::PAPER, Clamp::new(0.02, 0.97).unwrap_or(Clamp::PAPER)] {
+            let (lo, hi) = (clamp.lower(), clamp.upper());
+            let floats = [
+                lo,
+                hi,
+                0.5,
+                0.3,
+                0.9,
+                0.0,
+                1.0,
+                -2.0,
+                7.0,
+                f32::NAN,
+                f32::from_bits(lo.to_bits() + 1),
+                f32::from_bits(hi.to_bits() - 1),
+            ];
+            check(&floats, &clamp, f32::to_bits);
+            let p8 = [0u8, 1, 100, 127, 128, 253, 254, 255].map(P8);
+            check(&p8, &clamp, |c| u32::from(c.0));
+            let p16 = [0u16, 1, 32_767, 65_533, 65_534, 65_535].map(P16);
+            check(&p16, &clamp, |c| u32::from(c.0));
+        }
+    }
 
     #[test]
     fn index_rounding() {
