@@ -241,6 +241,8 @@ pub fn occupancy(class: Class, occup0: f32) -> f32 {
 pub(crate) struct Bands {
     pub(crate) free: f32,
     pub(crate) occupied: f32,
+    /// `|√occupied|` before squaring (see [`Bands::reach`]).
+    far: f32,
 }
 
 impl Bands {
@@ -252,12 +254,14 @@ impl Bands {
             Reading::NoEcho => Some(Bands {
                 free: f32::INFINITY,
                 occupied: f32::INFINITY,
+                far: f32::INFINITY,
             }),
             // Free to d, and no occupied band: `d2 < occupied` never holds
             // past the free band.
             Reading::FreeTo(d) => Some(Bands {
                 free: d * d,
                 occupied: d * d,
+                far: libm::fabsf(d),
             }),
             Reading::Ignored | Reading::Skipped => None,
             Reading::Echo(s) => {
@@ -267,6 +271,7 @@ impl Bands {
                     // d <= -Cs/2 ⇔ Dc <= S - Cs/2: impossible when S < Cs/2.
                     free: if near >= 0.0 { near * near } else { -1.0 },
                     occupied: far * far,
+                    far: libm::fabsf(far),
                 })
             }
         }
@@ -296,9 +301,17 @@ impl Bands {
         }
     }
 
-    /// The largest distance at which a cell can be free or occupied.
+    /// The largest distance at which a cell can be free or occupied: the
+    /// far edge of the occupied band (of the free one for a free-to
+    /// reading), kept from before it was squared, so that no square root
+    /// is taken per reading (a `libm::sqrtf` call of about 80 instructions
+    /// on a Cortex-M4F, which has no hardware path to `vsqrt` through
+    /// `libm`). It differs from `√occupied` by the rounding of the square,
+    /// at most an ulp or so; the scan's tangent bounds are placed a
+    /// hundred-thousandth outward of it, far more (tested:
+    /// `reach_is_the_root_of_the_band`).
     pub(crate) fn reach(&self) -> f32 {
-        crate::pose::sqrt(self.occupied)
+        self.far
     }
 }
 
@@ -342,6 +355,34 @@ mod tests {
     use super::*;
 
     const CS: f32 = 0.1;
+
+    /// The reach kept from before squaring is the band's square root to
+    /// within 3·10⁻⁷ relative, far inside the scan's 10⁻⁵ tangent slack,
+    /// for echoes and free-to readings from 0 to 100 m and every cell size
+    /// from 1 mm to 1 m; a no-echo reading reaches everywhere.
+    #[test]
+    fn reach_is_the_root_of_the_band() {
+        let mut worst = 0.0f64;
+        for k in 0..20_000u32 {
+            let s = k as f32 * 0.005;
+            for cs in [0.001f32, 0.02, 0.05, 0.1, 0.25, 1.0] {
+                for r in [Reading::Echo(s), Reading::FreeTo(s)] {
+                    let Some(b) = Bands::new(r, cs) else {
+                        continue;
+                    };
+                    let root = f64::from(b.occupied).sqrt();
+                    if root > 0.0 {
+                        worst = worst.max((f64::from(b.reach()) / root - 1.0).abs());
+                    } else {
+                        assert_eq!(b.reach(), 0.0);
+                    }
+                }
+            }
+        }
+        assert!(worst < 3e-7, "{worst:e}");
+        let none = Bands::new(Reading::NoEcho, CS);
+        assert_eq!(none.map(|b| b.reach()), Some(f32::INFINITY));
+    }
 
     /// Eq. 2: (Dc, reading, expected class), with `Cs = 1/8` so that the band
     /// edges are exact in f32.
