@@ -241,7 +241,8 @@ pub fn occupancy(class: Class, occup0: f32) -> f32 {
 pub(crate) struct Bands {
     pub(crate) free: f32,
     pub(crate) occupied: f32,
-    /// `|√occupied|` before squaring (see [`Bands::reach`]).
+    /// The band's far edge, whose square is `occupied`, as it was before
+    /// squaring (its magnitude; see [`Bands::reach`]).
     far: f32,
 }
 

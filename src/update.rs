@@ -887,9 +887,9 @@ impl<'p> Scan<'p> {
 /// `SKIP` (on a microcontroller, [`SKIP_BOUND_CELLS`]) a cell stored on
 /// that one bound is left as it is before `q` is formed: the cells
 /// `Cell::stays_on_bound` would skip, with one comparison instead of three
-/// and no trust floor. Both forms store the same bits (tested); without
-/// `SKIP` it is the form x86 runs fastest (the one-sided form's extra
-/// branch cost it 5 % of the instructions).
+/// and no trust floor. Both forms store the same bits (tested). Without
+/// `SKIP` the function is written as the host had it before: the one-sided
+/// form with the skip compiled out took 5 % more instructions on x86.
 #[inline(always)]
 fn fuse_cell<C: Cell, const SKIP: bool>(
     cell: &mut C,
