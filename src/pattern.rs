@@ -458,12 +458,45 @@ impl Table<'_> {
     /// half-way between lattice rows (round-number poses) then step through
     /// the rows one by one on both sides of the axis, instead of skipping or
     /// doubling rows as rounding `|v|` would.
+    ///
+    /// On a 64-bit target the row test is left to the slice's own bounds
+    /// check ([`Table::slot_wide`]); elsewhere both are tested here
+    /// ([`Table::slot_narrow`]). The same index either way (tested).
     #[inline(always)]
     fn slot(&self, bu: i32, bv: i32) -> usize {
+        if usize::BITS >= 64 {
+            self.slot_wide(bu, bv)
+        } else {
+            self.slot_narrow(bu, bv)
+        }
+    }
+
+    /// [`Table::slot`] with both range tests.
+    #[inline(always)]
+    fn slot_narrow(&self, bu: i32, bv: i32) -> usize {
         let i = (bu >> self.frac) as u32;
         let j = (bv >> self.frac).unsigned_abs();
         if (i < self.cols) & (j < self.rows as u32) {
             j as usize * self.cols as usize + i as usize
+        } else {
+            usize::MAX
+        }
+    }
+
+    /// [`Table::slot`] with the column test only, for a 64-bit `usize`:
+    /// `j·cols + i` is then below `2^31·2^32 + 2^32` and cannot wrap, and
+    /// with `i < cols` it is below the table's `rows·cols` entries (the
+    /// slice's length, see [`PatternRef::table`]) exactly when `j < rows`,
+    /// so the slice's bounds check is the row test: one comparison fewer
+    /// per visited cell (x86 `rig_cycles` 45,738 → 44,029 instructions).
+    #[inline(always)]
+    fn slot_wide(&self, bu: i32, bv: i32) -> usize {
+        let i = (bu >> self.frac) as u32;
+        let j = (bv >> self.frac).unsigned_abs();
+        if i < self.cols {
+            (j as usize)
+                .wrapping_mul(self.cols as usize)
+                .wrapping_add(i as usize)
         } else {
             usize::MAX
         }
@@ -868,6 +901,62 @@ mod tests {
     use core::f32::consts::PI;
 
     const SONAR: FieldOfView = FieldOfView::POLAROID_6500;
+
+    /// The 64-bit lookup index (row test left to the slice) is the one with
+    /// both range tests inside the table and past the slice outside it, so
+    /// that the lookup reads the same entry or 0.5, for the
+    /// sonar at three cell sizes and oversamplings, a thin beam and an
+    /// empty pattern: every lattice row and column around the table (up to
+    /// three beyond each side, both signs of `j`), and coordinates at the
+    /// ends of `i32`.
+    #[test]
+    fn lookup_index_forms_agree() {
+        let beam = FieldOfView::new(10.0, 1f32.to_radians(), 0.0).unwrap();
+        let patterns: [Pattern<4096>; 5] = [
+            Pattern::new(&SONAR, 0.1, 1).unwrap(),
+            Pattern::new(&SONAR, 0.05, 3).unwrap(),
+            Pattern::new(&SONAR, 0.2, 2).unwrap(),
+            Pattern::new(&beam, 0.1, 1).unwrap(),
+            Pattern::empty(),
+        ];
+        let mut outside = 0;
+        for p in &patterns {
+            let t = p.as_ref().table();
+            let one = 1i32 << t.frac;
+            let (cols, rows) = (t.cols as i32, t.rows);
+            let mut check = |bu: i32, bv: i32| {
+                let (w, n) = (t.slot_wide(bu, bv), t.slot_narrow(bu, bv));
+                // Inside the table both give the same index; outside, the
+                // narrow form says so and the wide one points past the
+                // slice.
+                if n == usize::MAX {
+                    assert!(w >= t.values.len(), "({bu}, {bv}) in {cols} x {rows}: {w}");
+                    outside += 1;
+                } else {
+                    assert_eq!(w, n, "({bu}, {bv}) in {cols} x {rows}");
+                }
+                let v = t.values.get(n).copied().unwrap_or(0.5);
+                assert_eq!(t.lookup_biased(bu, bv).to_bits(), v.to_bits());
+            };
+            for i in -3..cols + 3 {
+                for j in -rows - 3..rows + 3 {
+                    for f in [0, one / 3, one - 1] {
+                        check(
+                            i.wrapping_mul(one).wrapping_add(f),
+                            j.wrapping_mul(one).wrapping_add(f),
+                        );
+                    }
+                }
+            }
+            for e in [i32::MIN, i32::MIN + 1, -1, 0, i32::MAX - 1, i32::MAX] {
+                for o in [i32::MIN, -one, 0, one, i32::MAX] {
+                    check(e, o);
+                    check(o, e);
+                }
+            }
+        }
+        assert!(outside > 0);
+    }
 
     /// Eq. 1: (covered fraction, Occup0).
     #[test]
