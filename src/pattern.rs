@@ -436,8 +436,10 @@ impl Table<'_> {
     #[cfg(test)]
     pub(crate) fn index(&self, u: i32, v: i32) -> Option<usize> {
         let (bu, bv) = self.biased((u, v));
+        // Past the slice is outside (the 64-bit slot leaves the row test to
+        // the slice, see `Table::slot_wide`).
         let k = self.slot(bu, bv);
-        (k != usize::MAX).then_some(k)
+        (k < self.values.len()).then_some(k)
     }
 
     /// `(u, v)` with the table's biases added: the form
@@ -448,9 +450,9 @@ impl Table<'_> {
     }
 
     /// The index of the lattice entry nearest the biased point `(bu, bv)`,
-    /// `usize::MAX` outside the table: `⌊u/h + ½⌋ − i_min` and
+    /// past the table's entries outside it: `⌊u/h + ½⌋ − i_min` and
     /// `⌊v/h + ½⌋` by arithmetic shifts, `j` folded onto the stored half,
-    /// and both range tests in one branch-free condition (a negative `i`
+    /// and the range tests in one branch-free condition (a negative `i`
     /// wraps to a huge `u32`).
     ///
     /// Rounding is half-up in the *signed* sensor frame, `j = ⌊v/h + ½⌋`,
@@ -460,8 +462,10 @@ impl Table<'_> {
     /// doubling rows as rounding `|v|` would.
     ///
     /// On a 64-bit target the row test is left to the slice's own bounds
-    /// check ([`Table::slot_wide`]); elsewhere both are tested here
-    /// ([`Table::slot_narrow`]). The same index either way (tested).
+    /// check ([`Table::slot_wide`]), so outside the table the index is
+    /// any one past the slice; elsewhere both are tested here
+    /// ([`Table::slot_narrow`]), and it is `usize::MAX`. The same entry
+    /// either way (tested).
     #[inline(always)]
     fn slot(&self, bu: i32, bv: i32) -> usize {
         if usize::BITS >= 64 {
