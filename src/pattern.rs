@@ -452,8 +452,8 @@ impl Table<'_> {
     /// The index of the lattice entry nearest the biased point `(bu, bv)`,
     /// past the table's entries outside it: `⌊u/h + ½⌋ − i_min` and
     /// `⌊v/h + ½⌋` by arithmetic shifts, `j` folded onto the stored half,
-    /// and the range tests in one branch-free condition (a negative `i`
-    /// wraps to a huge `u32`).
+    /// and one range test on the column (a negative `i` wraps to a huge
+    /// `u32`).
     ///
     /// Rounding is half-up in the *signed* sensor frame, `j = ⌊v/h + ½⌋`,
     /// before folding `j` onto the stored half (`|j|`): cell centres exactly
@@ -462,10 +462,10 @@ impl Table<'_> {
     /// doubling rows as rounding `|v|` would.
     ///
     /// On a 64-bit target the row test is left to the slice's own bounds
-    /// check ([`Table::slot_wide`]), so outside the table the index is
-    /// any one past the slice; elsewhere both are tested here
-    /// ([`Table::slot_narrow`]), and it is `usize::MAX`. The same entry
-    /// either way (tested).
+    /// check ([`Table::slot_wide`]); elsewhere the row is clamped and the
+    /// column tested ([`Table::slot_narrow`]). Outside the table the index
+    /// is one past the slice either way. The same entry either way
+    /// (tested).
     #[inline(always)]
     fn slot(&self, bu: i32, bv: i32) -> usize {
         if usize::BITS >= 64 {
@@ -475,12 +475,22 @@ impl Table<'_> {
         }
     }
 
-    /// [`Table::slot`] with both range tests.
+    /// [`Table::slot`] for a 32-bit `usize`: the row clamped to `rows`, so
+    /// that `j·cols + i` (with `i < cols`) lies past the table's
+    /// `rows·cols` entries exactly when `j >= rows`, and cannot wrap (a
+    /// table of 4-byte entries fits the address space, so `rows·cols +
+    /// cols` stays below 2^31). A clamp and the column test instead of two
+    /// tests: Cortex-M4F 39,055 → 38,282 instructions per rig cycle.
     #[inline(always)]
     fn slot_narrow(&self, bu: i32, bv: i32) -> usize {
         let i = (bu >> self.frac) as u32;
         let j = (bv >> self.frac).unsigned_abs();
-        if (i < self.cols) & (j < self.rows as u32) {
+        let j = if j < self.rows as u32 {
+            j
+        } else {
+            self.rows as u32
+        };
+        if i < self.cols {
             j as usize * self.cols as usize + i as usize
         } else {
             usize::MAX
@@ -906,9 +916,10 @@ mod tests {
 
     const SONAR: FieldOfView = FieldOfView::POLAROID_6500;
 
-    /// The 64-bit lookup index (row test left to the slice) is the one with
-    /// both range tests inside the table and past the slice outside it, so
-    /// that the lookup reads the same entry or 0.5, for the
+    /// Both lookup index forms (the 64-bit one, which leaves the row test
+    /// to the slice, and the 32-bit one, which clamps the row) give the
+    /// entry's index inside the table and one past the slice outside it,
+    /// so that the lookup reads the entry or 0.5, for the
     /// sonar at three cell sizes and oversamplings, a thin beam and an
     /// empty pattern: every lattice row and column around the table (up to
     /// three beyond each side, both signs of `j`), and coordinates at the
@@ -929,17 +940,23 @@ mod tests {
             let one = 1i32 << t.frac;
             let (cols, rows) = (t.cols as i32, t.rows);
             let mut check = |bu: i32, bv: i32| {
-                let (w, n) = (t.slot_wide(bu, bv), t.slot_narrow(bu, bv));
-                // Inside the table both give the same index; outside, the
-                // narrow form says so and the wide one points past the
-                // slice.
-                if n == usize::MAX {
-                    assert!(w >= t.values.len(), "({bu}, {bv}) in {cols} x {rows}: {w}");
-                    outside += 1;
-                } else {
-                    assert_eq!(w, n, "({bu}, {bv}) in {cols} x {rows}");
+                // The reference, in i64: the entry at (i, |j|) if it is in
+                // the table.
+                let (i, j) = (i64::from(bu >> t.frac), i64::from(bv >> t.frac).abs());
+                let want = ((0..i64::from(cols)).contains(&i) && j < i64::from(rows))
+                    .then(|| (j * i64::from(cols) + i) as usize);
+                // Both forms give that index inside the table and one past
+                // the slice outside it.
+                let len = t.values.len();
+                for k in [t.slot_wide(bu, bv), t.slot_narrow(bu, bv)] {
+                    assert_eq!(
+                        (k < len).then_some(k),
+                        want,
+                        "({bu}, {bv}) in {cols} x {rows}"
+                    );
                 }
-                let v = t.values.get(n).copied().unwrap_or(0.5);
+                outside += usize::from(want.is_none());
+                let v = want.and_then(|k| t.values.get(k)).copied().unwrap_or(0.5);
                 assert_eq!(t.lookup_biased(bu, bv).to_bits(), v.to_bits());
             };
             for i in -3..cols + 3 {
