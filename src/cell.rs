@@ -65,8 +65,10 @@ pub trait Cell: Copy + PartialEq + core::fmt::Debug + sealed::Sealed {
     /// Whether the cell is stored on the bound that `reading` (in `[0, 1]`)
     /// pushes against: the lower bound and `reading < 0.5`, or the upper
     /// one and `reading > 0.5`. Eq. 5 and the clamp then store the cell as
-    /// it is, so the update loop skips them (see `bayes::pushes_past`).
-    /// Two comparisons.
+    /// it is, so the update loop of a microcontroller skips them (see
+    /// `bayes::pushes_past`); it knows the side from the cell's band and
+    /// tests [`Cell::on_lower`] or [`Cell::on_upper`] alone. Two
+    /// comparisons of the cell and a test of `reading`.
     #[inline(always)]
     fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool {
         pushes_past(self.on_lower(clamp), self.on_upper(clamp), reading)

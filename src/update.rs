@@ -886,8 +886,8 @@ impl<'p> Scan<'p> {
 /// one in the occupied band (`q = 1 − max(o0, floor) > 0.5`). So with
 /// `SKIP` (on a microcontroller, [`SKIP_BOUND_CELLS`]) a cell stored on
 /// that one bound is left as it is before `q` is formed: the cells
-/// `Cell::stays_on_bound` would skip, with one comparison instead of three
-/// and no trust floor. Both forms store the same bits (tested). Without
+/// `Cell::stays_on_bound` would skip, with one comparison of the stored
+/// cell instead of two and no test of `q` or trust floor. Both forms store the same bits (tested). Without
 /// `SKIP` the function is written as the host had it before: the one-sided
 /// form with the skip compiled out took 5 % more instructions on x86.
 #[inline(always)]
@@ -912,12 +912,12 @@ fn fuse_cell<C: Cell, const SKIP: bool>(
         return false;
     }
     let q = if d2 <= bands.free {
-        if SKIP && cell.on_lower(clamp) {
+        if cell.on_lower(clamp) {
             return true;
         }
         max_nonnegative(o0, free_floor)
     } else if d2 < bands.occupied {
-        if SKIP && cell.on_upper(clamp) {
+        if cell.on_upper(clamp) {
             return true;
         }
         1.0 - max_nonnegative(o0, occupied_floor)
