@@ -8,10 +8,12 @@
 //!   pose (`rc_tank_8_sonars_*`), and of a moving robot (`moving_8_sonars_*`:
 //!   a new pose and new readings every iteration, from a table of 1024
 //!   cycles in a 10 m square map, sonars at 0, ±22.5, ±45, ±90, 180°, 20 %
-//!   without echo, `baselines/workload.rs`), each with two floors on as many
-//!   cells of a dense array as cpm touches per cycle: `*_floor` (multiply
-//!   and clamp) and `*_floor_eq5` (Eq. 5 in probability form, with its
-//!   division, and the clamp);
+//!   without echo, `baselines/workload.rs`; `moving_8_sonars_*_repeat16`
+//!   goes round the table's first 16 cycles only, which the branch
+//!   predictor learns, so the difference is what unpredictable poses cost),
+//!   each with two floors on as many cells of a dense array as cpm touches
+//!   per cycle: `*_floor` (multiply and clamp) and `*_floor_eq5` (Eq. 5 in
+//!   probability form, with its division, and the clamp);
 //! - `thin_beam`: one 1°, 10 m laser reading at headings 0, 15, 30, 37.5,
 //!   45, 60, 90°, 10 and 5 cm, echo (7.5 m) and no echo;
 //! - `laser_log`: 50 scans of the shared ACES log (180 one-degree beams,
@@ -48,9 +50,9 @@ use baselines::nopattern::ExactGrid;
 use baselines::raycast::RayGrid;
 use baselines::workload::{
     CELL_SIZES, FAR_CS, FAR_ECHO, FAR_LASER, FAR_MAP, FAR_SENSOR, HEADINGS, LASER,
-    MOVING_CELL_SIZES, MOVING_CYCLES, MOVING_MAP, RIG_READINGS, SENSORS, SIDE, SONAR,
-    THIN_HEADINGS, moving_cycles, moving_mounts, readings, rig_sensors, robot_pose, sensor_pose,
-    sensors_at,
+    MOVING_CELL_SIZES, MOVING_CYCLES, MOVING_MAP, MOVING_REPEAT, RIG_READINGS, SENSORS, SIDE,
+    SONAR, THIN_HEADINGS, moving_cycles, moving_mounts, readings, rig_sensors, robot_pose,
+    sensor_pose, sensors_at,
 };
 use core::hint::black_box;
 use cpm::{Clamp, Geometry, Grid, GridViewMut, Pattern, Pose, Rig, pattern_capacity};
@@ -266,6 +268,26 @@ fn moving(g: &mut criterion::BenchmarkGroup<'_, WallTime>) {
                 map.update_rig(&rig, black_box(*robot), black_box(&r[..]))
             })
         });
+        // The same cycles, but only the first MOVING_REPEAT of them, over
+        // and over: the cost of the branches a new pose makes unpredictable.
+        let touched: usize = cycles[..MOVING_REPEAT]
+            .iter()
+            .map(|(robot, r)| map.update_rig(&rig, *robot, r).unwrap().updated)
+            .sum();
+        g.throughput(Throughput::Elements(
+            (touched as f64 / MOVING_REPEAT as f64).round() as u64,
+        ));
+        let mut k = 0usize;
+        g.bench_function(
+            BenchmarkId::new(format!("moving_8_sonars_repeat{MOVING_REPEAT}_cpm"), cm(cs)),
+            |b| {
+                b.iter(|| {
+                    let (robot, r) = &cycles[k % MOVING_REPEAT];
+                    k = k.wrapping_add(1);
+                    map.update_rig(&rig, black_box(*robot), black_box(&r[..]))
+                })
+            },
+        );
         bench_floor(g, "moving_8_sonars", cs, per_cycle);
         let mut rays = RayGrid::new(side, side, cs, (0.0, 0.0));
         let cycle = |rays: &mut RayGrid, (robot, r): &(Pose, [f32; 8])| {
@@ -286,6 +308,27 @@ fn moving(g: &mut criterion::BenchmarkGroup<'_, WallTime>) {
                 cycle(&mut rays, black_box(c))
             })
         });
+        let touched: usize = cycles[..MOVING_REPEAT]
+            .iter()
+            .map(|c| cycle(&mut rays, c))
+            .sum();
+        g.throughput(Throughput::Elements(
+            (touched as f64 / MOVING_REPEAT as f64).round() as u64,
+        ));
+        let mut k = 0usize;
+        g.bench_function(
+            BenchmarkId::new(
+                format!("moving_8_sonars_repeat{MOVING_REPEAT}_raycast"),
+                cm(cs),
+            ),
+            |b| {
+                b.iter(|| {
+                    let c = &cycles[k % MOVING_REPEAT];
+                    k = k.wrapping_add(1);
+                    cycle(&mut rays, black_box(c))
+                })
+            },
+        );
     }
 }
 

@@ -99,6 +99,10 @@ impl XorShift {
 pub const MOVING_MAP: f32 = 10.0;
 /// Cycles in the moving-robot table; the benchmarks go round it.
 pub const MOVING_CYCLES: usize = 1024;
+/// Cycles of the moving robot's repeating variant: the first this many of
+/// the table, over and over, so that the branch predictor can learn them
+/// (the map fits in a level-1 data cache either way).
+pub const MOVING_REPEAT: usize = 16;
 /// Headings of the moving robot's 8 sonars, degrees from its x axis.
 pub const MOVING_HEADINGS: [f32; 8] = [0.0, 22.5, -22.5, 45.0, -45.0, 90.0, -90.0, 180.0];
 /// The sonars sit on the rim of a round robot of this radius, metres.
