@@ -9,7 +9,11 @@
 //! `t = (Cs + h)/2`, and no farther than `S + Cs/2` from the sensor (beyond
 //! that, Eq. 2 says unknown). The grid is scanned in runs of cells along the
 //! grid axis closest to the cone's axis (rows for a cone pointing within 45°
-//! of ±x, columns otherwise), so runs are as long as the cone; each run's
+//! of ±x, columns otherwise), so runs are as long as the cone; on hosted
+//! targets a thin cone near a diagonal is scanned along that diagonal
+//! instead, when it crosses fewer lines that way (see
+//! `Scan::new_diagonal`: a 1°, 10 m beam at 45° is 6 lines instead of 148,
+//! and the same cells get the same bits); each run's
 //! interval is cut by four half-planes, linear in the line number: the
 //! cone's two edges, each moved out by the dilation, and the tangents that
 //! close it within that circle (the line behind the sensor and the tangent
@@ -258,6 +262,57 @@ fn cut(plane: &HalfPlane, (d0, centre, cs, inv_cs): (f32, f32, f32, f32)) -> (Si
     (side, lin)
 }
 
+/// [`cut`] of each of the four half-planes, by a constant index (no
+/// closure: LLVM would outline it).
+#[inline(always)]
+fn all_cuts(planes: &[HalfPlane; 4], line0: (f32, f32, f32, f32)) -> [(Side, Lin); 4] {
+    [
+        cut(&planes[0], line0),
+        cut(&planes[1], line0),
+        cut(&planes[2], line0),
+        cut(&planes[3], line0),
+    ]
+}
+
+/// A [`HalfPlane`] of [`bounds`], given in the orthonormal frame of a
+/// diagonal scan's run direction `â` and `b̂` (`â` turned by +90°), as a
+/// bound on the runs of that scan, whose run step is `√2·Cs·â` and line
+/// step `Cs·ŷ` (runs along `(1, 1)`, `up`) or `Cs·x̂` (runs along
+/// `(−1, 1)`). `p0` is `(â·P₀, b̂·P₀)`, `P₀` the offset of grid cell
+/// `(0, 0)`'s centre from the sensor. In the scan's coordinates the
+/// half-plane is `n₀ + Cs·(run·nx + line·ny) >= 0`, with `nx = √2·n_â`,
+/// `ny = (n_â ± n_b̂)/√2` and `n₀ = n·P₀ + off`.
+#[inline(always)]
+fn cut_diagonal(plane: &HalfPlane, p0: (f32, f32), up: bool, cs: f32, inv_cs: f32) -> (Side, Lin) {
+    use core::f32::consts::FRAC_1_SQRT_2;
+    let sum = (plane.nx + plane.ny) * FRAC_1_SQRT_2;
+    let ny = if up { sum } else { -sum };
+    let n0 = plane.nx * p0.0 + plane.ny * p0.1 + plane.off;
+    if plane.nx == 0.0 {
+        return (
+            Side::Whole,
+            Lin {
+                c0: n0,
+                c1: ny * cs,
+            },
+        );
+    }
+    // 1/nx = (1/n_â)/√2.
+    let k = plane.inv_nx * FRAC_1_SQRT_2;
+    let side = if plane.nx > 0.0 {
+        Side::Lower
+    } else {
+        Side::Upper
+    };
+    (
+        side,
+        Lin {
+            c0: -n0 * k * inv_cs,
+            c1: -ny * k,
+        },
+    )
+}
+
 /// The run bounds of this target: [`InOrder`] on a microcontroller or a
 /// core without an FPU, [`Sorted`] on hosted targets with one.
 #[cfg(not(any(
@@ -323,34 +378,64 @@ impl Sorted {
         lines: &mut (i32, i32),
         counts: &mut CutCounts,
     ) -> Self {
-        let mut cuts = Sorted {
-            lower: [Lin::NO_LOWER; 3],
-            upper: [Lin::NO_UPPER; 3],
-        };
-        let (mut lower, mut upper) = (0, 0);
+        let mut cuts = Sorted::EMPTY;
+        let mut filled = (0, 0);
         for plane in planes {
-            let (side, lin) = cut(plane, line0);
-            let slot = match side {
-                Side::Lower => {
-                    lower += 1;
-                    cuts.lower.get_mut(lower - 1)
-                }
-                Side::Upper => {
-                    upper += 1;
-                    cuts.upper.get_mut(upper - 1)
-                }
-                Side::Whole => {
-                    counts.whole += 1;
-                    whole_lines(&lin, lines);
-                    continue;
-                }
-            };
-            match slot {
-                Some(slot) => *slot = lin,
-                None => counts.dropped += 1,
-            }
+            cuts.place(cut(plane, line0), &mut filled, lines, counts);
         }
         cuts
+    }
+
+    /// [`Sorted::new`] from the half-planes already cut.
+    #[inline(always)]
+    fn from_cuts(
+        planes: &[(Side, Lin); 4],
+        lines: &mut (i32, i32),
+        counts: &mut CutCounts,
+    ) -> Self {
+        let mut cuts = Sorted::EMPTY;
+        let mut filled = (0, 0);
+        for &plane in planes {
+            cuts.place(plane, &mut filled, lines, counts);
+        }
+        cuts
+    }
+
+    /// No bounds: every slot beyond every run.
+    const EMPTY: Sorted = Sorted {
+        lower: [Lin::NO_LOWER; 3],
+        upper: [Lin::NO_UPPER; 3],
+    };
+
+    /// Put one cut in the next slot of its side (`filled` counts the slots
+    /// taken on each side), or narrow the lines by it.
+    #[inline(always)]
+    fn place(
+        &mut self,
+        (side, lin): (Side, Lin),
+        (lower, upper): &mut (usize, usize),
+        lines: &mut (i32, i32),
+        counts: &mut CutCounts,
+    ) {
+        let slot = match side {
+            Side::Lower => {
+                *lower += 1;
+                self.lower.get_mut(*lower - 1)
+            }
+            Side::Upper => {
+                *upper += 1;
+                self.upper.get_mut(*upper - 1)
+            }
+            Side::Whole => {
+                counts.whole += 1;
+                whole_lines(&lin, lines);
+                return;
+            }
+        };
+        match slot {
+            Some(slot) => *slot = lin,
+            None => counts.dropped += 1,
+        }
     }
 
     /// The run interval `[lo, hi]` (in run cells) on line `lf`: the
@@ -389,17 +474,16 @@ impl InOrder {
     fn new(
         planes: &[HalfPlane; 4],
         line0: (f32, f32, f32, f32),
-        _: &mut (i32, i32),
-        _: &mut CutCounts,
+        lines: &mut (i32, i32),
+        counts: &mut CutCounts,
     ) -> Self {
-        InOrder {
-            cuts: [
-                cut(&planes[0], line0),
-                cut(&planes[1], line0),
-                cut(&planes[2], line0),
-                cut(&planes[3], line0),
-            ],
-        }
+        Self::from_cuts(&all_cuts(planes, line0), lines, counts)
+    }
+
+    /// [`InOrder::new`] from the half-planes already cut.
+    #[inline(always)]
+    fn from_cuts(cuts: &[(Side, Lin); 4], _: &mut (i32, i32), _: &mut CutCounts) -> Self {
+        InOrder { cuts: *cuts }
     }
 
     /// The run interval `[lo, hi]` on line `lf`, `None` if a half-plane
@@ -507,6 +591,84 @@ fn bounds(half: (f32, f32), mirror: f32, t: f32, radius: f32, rot: (f32, f32)) -
         ]
     }
 }
+
+/// Whether a scan may run along the grid's diagonals ([`Scan::new_diagonal`]):
+/// on hosted targets. Not on microcontrollers: the second set-up and line
+/// loop took the Cortex-M4F footprint firmware's update + rig + merge from
+/// 7,428 to 12,108 bytes of flash (`bash .ci/firmware` with this set for
+/// every target), over its 10,240-byte goal, for the thin beams such
+/// robots seldom carry.
+const DIAGONAL_RUNS: bool = !SKIP_BOUND_CELLS;
+
+/// `|sin θ·cos θ|` from which a heading `θ` is within 22.5° of a diagonal
+/// (`sin 45° / 2`): only there can a scan along the diagonal have fewer
+/// lines ([`diagonal_scan`]).
+const DIAGONAL_SIN_COS: f32 = 0.353_553_4;
+
+/// Whether a scan along the diagonal crosses the dilated cone of this
+/// reading in [`DIAGONAL_MIN_SAVING`] lines fewer than one along the nearer
+/// axis: the cone's extent across the runs, over the lines' spacing (`Cs`
+/// along an axis, `Cs/√2` along a diagonal). The cells visited are the
+/// same either way; each line costs its run's set-up. A thin beam crosses
+/// fewer diagonal lines from `tan θ = ½` (26.6°) to 45°. About 130
+/// instructions on x86, for the readings [`thin_enough_for_diagonal`]
+/// lets through.
+#[inline(never)]
+fn diagonal_scan(pattern: &PatternRef<'_>, (sin, cos): (f32, f32), reading: Reading) -> bool {
+    use core::f32::consts::{FRAC_1_SQRT_2, SQRT_2};
+    let meta = pattern.meta;
+    let t = 0.5 * (meta.cell_size + meta.spacing);
+    let Some(bands) = Bands::new(reading, meta.cell_size) else {
+        return false;
+    };
+    let radius = fmin(meta.fov.max_range() + t * SQRT_2, bands.reach());
+    let reach = fmin(meta.fov.max_range(), radius + t * SQRT_2);
+    let width = |rot: (f32, f32)| {
+        let (lo, hi) = sector_y_extent(reach, rot, meta.half_angle);
+        hi - lo + 2.0 * t * (rot.0.abs() + rot.1.abs())
+    };
+    let axis = if cos.abs() >= sin.abs() {
+        (sin, cos)
+    } else {
+        (cos, sin)
+    };
+    // The frame whose y axis is the direction across the diagonal runs (a
+    // line grows along (−1, 1) or (1, 1); either sign gives the width).
+    let h = FRAC_1_SQRT_2;
+    let across = ((sin - cos) * h, (cos + sin) * h);
+    let across = if sin * cos > 0.0 {
+        across
+    } else {
+        ((sin + cos) * h, (cos - sin) * h)
+    };
+    width(axis) - width(across) * SQRT_2 > DIAGONAL_MIN_SAVING * meta.cell_size
+}
+
+/// Whether a diagonal scan could save [`DIAGONAL_MIN_SAVING`] lines at any
+/// heading: at 45° (where it saves the most) a sector of range `r` and
+/// half-angle `a` is `r·sin(45° + a)` wide across an axis's lines and
+/// `2·r·sin a` across a diagonal's, whose lines are `Cs/√2` apart (the
+/// dilations' margins are the same at 45°). False for the paper's sonar at
+/// 10 cm (6.6 lines), so that its readings skip [`diagonal_scan`].
+#[inline(always)]
+fn thin_enough_for_diagonal(pattern: &PatternRef<'_>) -> bool {
+    use core::f32::consts::{FRAC_1_SQRT_2, SQRT_2};
+    let meta = pattern.meta;
+    let (hs, hc) = meta.half_angle;
+    let saving = meta.fov.max_range() * ((hc + hs) * FRAC_1_SQRT_2 - 2.0 * SQRT_2 * hs);
+    saving > DIAGONAL_MIN_SAVING * meta.cell_size
+}
+
+/// Lines a diagonal scan must save over a scan along the axis to be taken:
+/// its set-up, out-of-line call, clip per line and run loop cost some of
+/// what the lines save. Measured on x86 (callgrind) with the paper's sonar
+/// at 10 cm, which saves at most seven lines (at 45°), scanned along the
+/// diagonal against along the axis: 9,176 against 9,708 instructions per
+/// reading at 45° without an echo, 5,380 against 5,489 with one at 1.2 m;
+/// 9,386 against 9,349 and 5,443 against 5,334 at 35°. Over the rig and
+/// moving-robot cases of `scripts/icount`, thresholds of 0, 4 and 8 lines
+/// came within 0.6 % of each other, 8 the lowest on the rig cycles.
+const DIAGONAL_MIN_SAVING: f32 = 8.0;
 
 /// `cos 30°`: cones up to this half-angle are closed by the line behind
 /// the sensor and one tangent, wider ones by two tangents ([`bounds`]).
@@ -637,6 +799,15 @@ fn step_by(p: (i32, i32), (k, m): (i32, i32), (a, b): ((i32, i32), (i32, i32))) 
     )
 }
 
+/// `a + sign·b` for fixed-point steps, in wrapping arithmetic.
+#[inline(always)]
+fn add_steps(a: (i32, i32), b: (i32, i32), sign: i32) -> (i32, i32) {
+    (
+        a.0.wrapping_add(b.0.wrapping_mul(sign)),
+        a.1.wrapping_add(b.1.wrapping_mul(sign)),
+    )
+}
+
 /// The fixed-point coordinates of cell `(0, 0)` from those of the cell
 /// under the sensor, `anchor` (see [`Scan::at`]).
 #[inline(always)]
@@ -674,6 +845,10 @@ struct Scan<'p> {
     /// `|run step|²` in fixed point: the second difference of `Dc²` along
     /// a run.
     step2: i64,
+    /// For a scan along the diagonals, `(s, p, q)`: line `l`'s cells on
+    /// the map are the runs `max(0, s·l + p)..=min(run.len − 1, s·l + q)`
+    /// (see [`Scan::new_diagonal`]); `s` is 0 for a scan along an axis.
+    clip: (i32, i32, i32),
     /// What the set-up did with the half-planes (for the tests).
     #[cfg(test)]
     counts: CutCounts,
@@ -756,6 +931,7 @@ impl<'p> Scan<'p> {
             #[cfg(test)]
             counts,
             step2,
+            clip: (0, 0, 0),
             table,
             bands: bands.fixed(table.scale),
             cuts,
@@ -770,6 +946,138 @@ impl<'p> Scan<'p> {
                 &run,
                 &line,
             ),
+        };
+        (scan, lines.0, lines.1)
+    }
+
+    /// [`Scan::new`] for a cone within 22.5° of a diagonal of the grid
+    /// ([`DIAGONAL_RUNS`]): runs along the diagonal closer to the cone's
+    /// axis, so that a thin beam at 45° is a few long runs instead of a
+    /// line per cell. Along `(1, 1)` (`up`, a heading in the first or third
+    /// quadrant) line `l = iy − ix` and run `r = ix`; along `(−1, 1)` line
+    /// `l = ix + iy` and run `r = iy`. A cell's fixed-point coordinates are
+    /// the same integers as in a scan along an axis (the run step is the
+    /// sum or difference of the two axis steps), so every cell gets the
+    /// same value either way: only the order and number of runs differ.
+    /// The region visited is the same dilated cone, its half-planes
+    /// expressed in the diagonal run and line steps ([`cut_diagonal`]).
+    #[inline(always)]
+    fn new_diagonal(
+        pattern: &PatternRef<'p>,
+        layout: &Layout,
+        sensor: &Pose,
+        (sin, cos): (f32, f32),
+        bands: &Bands,
+    ) -> (Self, i32, i32) {
+        use core::f32::consts::{FRAC_1_SQRT_2, SQRT_2};
+        let meta = pattern.meta;
+        let cs = meta.cell_size;
+        let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
+        let up = sin * cos > 0.0;
+        let t = 0.5 * (cs + meta.spacing);
+        let support = meta.fov.max_range() + t * SQRT_2;
+        let radius = fmin(support, bands.reach());
+        let (hs, hc) = meta.half_angle;
+        let h = FRAC_1_SQRT_2;
+        // The heading in the frame of the run direction â (at 45° or
+        // 135°), and in the frame whose y axis is the direction ê in which
+        // the line number grows ((−1, 1)/√2 or (1, 1)/√2).
+        let rot = if up {
+            ((sin - cos) * h, (cos + sin) * h)
+        } else {
+            ((-sin - cos) * h, (sin - cos) * h)
+        };
+        let rot_e = if up {
+            rot
+        } else {
+            ((sin + cos) * h, (cos - sin) * h)
+        };
+        let margin = t * (rot_e.0.abs() + rot_e.1.abs());
+        let (e_lo, e_hi) = sector_y_extent(
+            fmin(meta.fov.max_range(), radius + t * SQRT_2),
+            rot_e,
+            (hs, hc),
+        );
+        let slack = fmin((support + margin) / cs + 2.0, 1.0e7) as i32;
+        let table = pattern.table();
+        let (w, ht) = (layout.width as i32, layout.height as i32);
+        let scale = (cs, slack);
+        let x = Axis::new(x0, sensor.x, (w, 1), (cs * cos, -cs * sin), scale, &table);
+        let y = Axis::new(y0, sensor.y, (ht, w), (cs * sin, cs * cos), scale, &table);
+        let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
+        let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
+        let anchor = (
+            table.fixed_point(dx * cos + dy * sin),
+            table.fixed_point(-dx * sin + dy * cos),
+        );
+        // Grid cell (0, 0) is line 0, run 0 in every scan.
+        let origin = back(anchor, &x, &y);
+        let (sx, sy) = (sensor.x - x0, sensor.y - y0);
+        let inv_cs = 1.0 / cs;
+        // The sensor's line (continuous), the lines that cross the map, the
+        // run and line axes, and the clip of line l's runs to the map.
+        let (l_sensor, (l_min, l_max), run, line, clip) = if up {
+            (
+                (sy - sx) * inv_cs,
+                (1 - w, ht - 1),
+                Axis {
+                    len: w,
+                    stride: w + 1,
+                    step: add_steps(x.step, y.step, 1),
+                    ..x
+                },
+                Axis { stride: w, ..y },
+                (-1, 0, ht - 1),
+            )
+        } else {
+            (
+                (sx + sy) * inv_cs - 1.0,
+                (0, w + ht - 2),
+                Axis {
+                    len: ht,
+                    stride: w - 1,
+                    step: add_steps(y.step, x.step, -1),
+                    ..y
+                },
+                Axis { stride: 1, ..x },
+                (1, 1 - w, 0),
+            )
+        };
+        let first = ceil_index(
+            l_sensor + (e_lo - margin) * SQRT_2 * inv_cs,
+            l_min - slack,
+            l_max + slack + 1,
+        );
+        let last = floor_index(
+            l_sensor + (e_hi + margin) * SQRT_2 * inv_cs,
+            l_min - slack - 1,
+            l_max + slack,
+        );
+        // Offset of cell (0, 0)'s centre from the sensor, along â and b̂.
+        let (px, py) = (0.5 * cs - sx, 0.5 * cs - sy);
+        let p0 = if up {
+            ((px + py) * h, (py - px) * h)
+        } else {
+            ((py - px) * h, -(px + py) * h)
+        };
+        let planes = bounds((hs, hc), 1.0, t, radius, rot);
+        let cut = |k: usize| cut_diagonal(&planes[k], p0, up, cs, inv_cs);
+        let mut lines = (first, last);
+        let mut counts = CutCounts::default();
+        let cuts = Cuts::from_cuts(&[cut(0), cut(1), cut(2), cut(3)], &mut lines, &mut counts);
+        let step2 = wide_mul(run.step.0, run.step.0) + wide_mul(run.step.1, run.step.1);
+        let scan = Scan {
+            #[cfg(test)]
+            counts,
+            step2,
+            clip,
+            table,
+            bands: bands.fixed(table.scale),
+            cuts,
+            slack,
+            run,
+            line,
+            origin,
         };
         (scan, lines.0, lines.1)
     }
@@ -796,6 +1104,48 @@ impl<'p> Scan<'p> {
     #[inline(always)]
     fn at(&self, line: i32, run: i32) -> (i32, i32) {
         step_by(self.origin, (line, run), (self.line.step, self.run.step))
+    }
+
+    /// The scan [`apply_rotated`] makes of `reading` (along a diagonal or
+    /// an axis), and its lines.
+    #[cfg(test)]
+    fn as_applied(
+        pattern: &PatternRef<'p>,
+        layout: &Layout,
+        sensor: &Pose,
+        reading: Reading,
+    ) -> (Self, i32, i32) {
+        let rotation = sincos(sensor.theta);
+        let bands = Bands::new(reading, pattern.meta.cell_size).unwrap();
+        if use_diagonal(pattern, rotation, reading) {
+            Self::new_diagonal(pattern, layout, sensor, rotation, &bands)
+        } else {
+            Self::new(pattern, layout, sensor, rotation, &bands)
+        }
+    }
+
+    /// The line and run of grid cell `(ix, iy)` in this scan.
+    #[cfg(test)]
+    fn line_run(&self, ix: i32, iy: i32) -> (i32, i32) {
+        match self.clip.0 {
+            -1 => (iy - ix, ix),
+            1 => (ix + iy, iy),
+            _ if self.run.stride == 1 => (iy, ix),
+            _ => (ix, iy),
+        }
+    }
+
+    /// The cells of line `line` on the map, `(a, b)` (empty if `a > b`).
+    #[cfg(test)]
+    fn on_map(&self, line: i32) -> (i32, i32) {
+        let (s, p, q) = self.clip;
+        if s != 0 {
+            ((s * line + p).max(0), (s * line + q).min(self.run.len - 1))
+        } else if line >= 0 && line < self.line.len {
+            (0, self.run.len - 1)
+        } else {
+            (1, 0)
+        }
     }
 
     /// Eq. 2 and 3 for the cell at `(u, v)`: the reading's occupancy `q`
@@ -985,7 +1335,11 @@ pub(crate) fn apply<C: Cell>(
 }
 
 /// [`apply`] with the sensor's heading given as `(sin θ, cos θ)` (a rig or
-/// a scan composes it without a `sincos` per sensor).
+/// a scan composes it without a `sincos` per sensor). On hosts a thin cone
+/// near a diagonal of the grid is scanned along it ([`Scan::new_diagonal`]);
+/// each kind of scan is a function of its own, so that neither's code and
+/// registers depend on the other's.
+#[inline(always)]
 pub(crate) fn apply_rotated<C: Cell>(
     pattern: &PatternRef<'_>,
     grid: &mut GridViewMut<'_, C>,
@@ -993,6 +1347,28 @@ pub(crate) fn apply_rotated<C: Cell>(
     rotation: (f32, f32),
     reading: Reading,
 ) -> Update {
+    if use_diagonal(pattern, rotation, reading) {
+        return apply_diagonal(pattern, grid, sensor, rotation, reading);
+    }
+    apply_axis(pattern, grid, sensor, rotation, reading)
+}
+
+/// Whether [`apply_rotated`] scans this reading along a diagonal: on a
+/// host ([`DIAGONAL_RUNS`]), for a heading within 22.5° of a diagonal, a
+/// cone thin enough ([`thin_enough_for_diagonal`]) and a reading whose
+/// scan it shortens by enough lines ([`diagonal_scan`]).
+#[inline(always)]
+fn use_diagonal(pattern: &PatternRef<'_>, rotation: (f32, f32), reading: Reading) -> bool {
+    DIAGONAL_RUNS
+        && libm::fabsf(rotation.0 * rotation.1) >= DIAGONAL_SIN_COS
+        && thin_enough_for_diagonal(pattern)
+        && diagonal_scan(pattern, rotation, reading)
+}
+
+/// What a reading says before any cell is visited: its [`Outcome`] in an
+/// otherwise empty [`Update`], and its bands (`None`: nothing to do).
+#[inline(always)]
+fn start(pattern: &PatternRef<'_>, reading: Reading) -> (Update, Option<Bands>) {
     let outcome = match reading {
         Reading::Echo(_) => Outcome::Echo,
         Reading::NoEcho => Outcome::NoEcho,
@@ -1000,11 +1376,23 @@ pub(crate) fn apply_rotated<C: Cell>(
         Reading::Ignored => Outcome::BelowMinRange,
         Reading::Skipped => Outcome::Skipped,
     };
-    let mut update = Update {
+    let update = Update {
         outcome,
         ..Update::default()
     };
-    let Some(bands) = Bands::new(reading, pattern.meta.cell_size) else {
+    (update, Bands::new(reading, pattern.meta.cell_size))
+}
+
+/// [`apply_rotated`] with runs along the grid axis closer to the cone's.
+fn apply_axis<C: Cell>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+) -> Update {
+    let (mut update, bands) = start(pattern, reading);
+    let Some(bands) = bands else {
         return update;
     };
     let layout = *grid.layout();
@@ -1045,6 +1433,63 @@ pub(crate) fn apply_rotated<C: Cell>(
         // second copy for rows saves about 1 % of the instructions and costs
         // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
         // compiler so, which removes step_by's panic on 0.
+        update.updated += scan.fuse_run(
+            span.iter_mut().step_by((run_stride as usize).max(1)),
+            first_cell,
+            &clamp,
+        );
+    }
+    update
+}
+
+/// [`apply_rotated`] along the diagonals (see [`Scan::new_diagonal`]): the
+/// same line loop as [`apply_axis`], with each line's run clipped to the
+/// map by [`Scan::clip`].
+#[inline(never)]
+fn apply_diagonal<C: Cell>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+) -> Update {
+    let (mut update, bands) = start(pattern, reading);
+    let Some(bands) = bands else {
+        return update;
+    };
+    let layout = *grid.layout();
+    let clamp = layout.clamp;
+    let (scan, first, last) = Scan::new_diagonal(pattern, &layout, sensor, rotation, &bands);
+    let run_len = scan.run.len;
+    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    let (s, p, q) = scan.clip;
+    let cells = grid.cells_mut();
+
+    for line in first..=last {
+        let Some((lo, hi)) = scan.run_range(line) else {
+            continue;
+        };
+        // `line` is within `slack` cells of the map: no overflow.
+        let (a, b) = (
+            lo.max((s * line + p).max(0)),
+            hi.min((s * line + q).min(run_len - 1)),
+        );
+        if lo < a || hi > b {
+            let on_map = if a <= b { b - a + 1 } else { 0 };
+            update.off_map += (hi - lo + 1 - on_map) as usize;
+        }
+        if a > b {
+            continue;
+        }
+        // a and b are non-negative, and so is the cell's index (the line
+        // may be negative: its row offset wraps).
+        let row = (line as usize).wrapping_mul(line_stride as usize);
+        let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
+        let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
+        let Some(span) = cells.get_mut(begin..=end) else {
+            continue;
+        };
+        let first_cell = scan.at(line, a);
         update.updated += scan.fuse_run(
             span.iter_mut().step_by((run_stride as usize).max(1)),
             first_cell,
@@ -1200,7 +1645,7 @@ mod tests {
             FieldOfView::new(3.0, 1.0f32.to_radians(), 0.0).unwrap(),
             FieldOfView::new(1.0, core::f32::consts::PI, 0.0).unwrap(),
         ];
-        let mut parallel = 0;
+        let (mut parallel, mut diagonal) = (0, 0);
         for fov in fovs {
             for (cs, k) in [(0.1f32, 1u32), (0.05, 2), (0.07, 3)] {
                 let p: Pattern<8000> = Pattern::new(&fov, cs, k).unwrap();
@@ -1226,15 +1671,13 @@ mod tests {
                         let mut grid =
                             GridViewMut::from_slice(&mut cells, 48, 40, geo, Clamp::PAPER).unwrap();
                         let up = apply(&pr, &mut grid, &sensor, reading);
-                        let bands = Bands::new(reading, cs).unwrap();
-                        let (scan, _, _) =
-                            Scan::new(&pr, grid.layout(), &sensor, sincos(sensor.theta), &bands);
+                        let (scan, _, _) = Scan::as_applied(&pr, grid.layout(), &sensor, reading);
                         parallel += scan.counts.whole;
-                        let along_x = scan.run.stride == 1;
+                        diagonal += usize::from(scan.clip.0 != 0);
                         let mut want = 0;
                         for iy in 0..40i32 {
                             for ix in 0..48i32 {
-                                let (line, run) = if along_x { (iy, ix) } else { (ix, iy) };
+                                let (line, run) = scan.line_run(ix, iy);
                                 let l = scan.value(scan.at(line, run));
                                 let changed =
                                     grid.view().cells()[iy as usize * 48 + ix as usize] != 0.5;
@@ -1252,8 +1695,10 @@ mod tests {
             }
         }
         // The headings along the half-angle did give half-planes parallel
-        // to the runs (so the line narrowing was checked above).
+        // to the runs (so the line narrowing was checked above), and on a
+        // host some scans ran along the diagonals.
         assert!(parallel > 0, "no half-plane parallel to the runs");
+        assert_eq!(diagonal > 0, DIAGONAL_RUNS, "{diagonal} diagonal scans");
     }
 
     /// Each side of the run bounds needs at most its three slots, over
@@ -1321,16 +1766,12 @@ mod tests {
         sensor: &Pose,
         reading: Reading,
     ) -> usize {
-        let bands = Bands::new(reading, pattern.meta.cell_size).unwrap();
-        let (scan, first, last) =
-            Scan::new(pattern, grid.layout(), sensor, sincos(sensor.theta), &bands);
+        let (scan, first, last) = Scan::as_applied(pattern, grid.layout(), sensor, reading);
         let mut n = 0;
         for line in first..=last {
-            if let Some((lo, hi)) = scan.run_range(line)
-                && line >= 0
-                && line < scan.line.len
-            {
-                let (a, b) = (lo.max(0), hi.min(scan.run.len - 1));
+            if let Some((lo, hi)) = scan.run_range(line) {
+                let (a, b) = scan.on_map(line);
+                let (a, b) = (lo.max(a), hi.min(b));
                 n += usize::try_from(b - a + 1).unwrap_or(0);
             }
         }
@@ -1421,6 +1862,85 @@ mod tests {
         }
     }
 
+    /// A scan along a diagonal changes the same cells to the same bits,
+    /// and counts the same cells changed and off the map, as the scan
+    /// along the axis: for thin and wide cones, at headings all round
+    /// (each scanned both ways, whatever `apply` would choose), cell
+    /// sizes with oversampling, echo, free-to and no-echo readings, and
+    /// sensors near the map's edges and corners.
+    #[test]
+    fn diagonal_scans_change_what_axis_scans_change() {
+        extern crate std;
+        use crate::{Clamp, FieldOfView, Geometry, Pattern};
+        let fovs = [
+            FieldOfView::new(3.0, 1.0f32.to_radians(), 0.0).unwrap(),
+            FieldOfView::new(2.5, 0.02, 0.0).unwrap(),
+            FieldOfView::POLAROID_6500,
+            FieldOfView::new(1.0, core::f32::consts::PI, 0.0).unwrap(),
+        ];
+        let (mut compared, mut off, mut worst) = (0, 0, 0);
+        for fov in fovs {
+            for (cs, k) in [(0.1f32, 1u32), (0.05, 2), (0.07, 3)] {
+                let p: std::boxed::Box<Pattern<20_000>> =
+                    std::boxed::Box::new(Pattern::new(&fov, cs, k).unwrap());
+                let pr = Pattern::as_ref(&p);
+                let geo = Geometry::new(cs, -0.3, 0.2).unwrap();
+                let (w, h) = (56usize, 44usize);
+                for n in 0..48 {
+                    let f = n as f32;
+                    let sensor = Pose::new(
+                        -0.3 + cs * (1.0 + 54.0 * libm::fabsf(libm::sinf(1.3 * f))),
+                        0.2 + cs * (1.0 + 42.0 * libm::fabsf(libm::cosf(0.7 * f))),
+                        f * 0.131 + if n % 6 == 0 { 0.0 } else { 0.5 * fov.angle() },
+                    );
+                    let rotation = sincos(sensor.theta);
+                    for reading in [
+                        Reading::NoEcho,
+                        Reading::Echo(0.6 * fov.max_range()),
+                        Reading::FreeTo(0.4 * fov.max_range()),
+                    ] {
+                        let mut a = std::vec![0.5f32; w * h];
+                        let mut b = std::vec![0.5f32; w * h];
+                        // Cells already known, so that Eq. 5 is not an identity.
+                        for (i, (x, y)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
+                            let v = 0.05 + 0.9 * ((i * 37 % 101) as f32 / 101.0);
+                            (*x, *y) = (v, v);
+                        }
+                        let mut ga =
+                            GridViewMut::from_slice(&mut a, w, h, geo, Clamp::PAPER).unwrap();
+                        let mut gb =
+                            GridViewMut::from_slice(&mut b, w, h, geo, Clamp::PAPER).unwrap();
+                        let ua = apply_axis(&pr, &mut ga, &sensor, rotation, reading);
+                        let ub = apply_diagonal(&pr, &mut gb, &sensor, rotation, reading);
+                        let case = std::format!("{fov:?} cs={cs} K={k} {sensor:?} {reading:?}");
+                        assert_eq!((ua.updated, ua.outcome), (ub.updated, ub.outcome), "{case}");
+                        let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
+                        assert!(same, "{case}");
+                        // The off-map count is the region's. Up to 60° the
+                        // cuts close the region, whose edges the two scans
+                        // round differently (a cell of the edge may be in one
+                        // region and not the other): a few apart. A wider
+                        // cone's region is closed across the runs by the
+                        // range of lines, which lies across different axes
+                        // in the two scans, so the regions, and the off-map
+                        // cells they take in beyond the cone, differ.
+                        if fov.angle() <= 60f32.to_radians() {
+                            worst = worst.max(ua.off_map.abs_diff(ub.off_map));
+                        }
+                        compared += 1;
+                        off += usize::from(ua.off_map > 0);
+                    }
+                }
+            }
+        }
+        // Some of the cones ran off the map.
+        std::println!(
+            "{compared} compared, {off} off the map, off-map counts at most {worst} apart"
+        );
+        assert!(off > compared / 10, "{off} of {compared} off the map");
+        assert!(worst <= 4, "off-map counts {worst} apart");
+    }
+
     #[test]
     fn scan_state_is_small() {
         let size = size_of::<Scan<'static>>();
@@ -1461,13 +1981,11 @@ mod tests {
             let mut cells = std::vec![0.5f32; W * H];
             let mut grid = GridViewMut::from_slice(&mut cells, W, H, geo, Clamp::PAPER).unwrap();
             let up = apply(&pr, &mut grid, &sensor, reading);
-            let bands = Bands::new(reading, cs).unwrap();
-            let (scan, _, _) = Scan::new(&pr, grid.layout(), &sensor, sincos(sensor.theta), &bands);
-            let along_x = scan.run.stride == 1;
+            let (scan, _, _) = Scan::as_applied(&pr, grid.layout(), &sensor, reading);
             let mut want = 0;
             for iy in 0..H as i32 {
                 for ix in 0..W as i32 {
-                    let (line, run) = if along_x { (iy, ix) } else { (ix, iy) };
+                    let (line, run) = scan.line_run(ix, iy);
                     let l = scan.value(scan.at(line, run));
                     let changed = grid.view().cells()[iy as usize * W + ix as usize] != 0.5;
                     proptest::prop_assert_eq!(l != 0.5, changed, "cell ({}, {})", ix, iy);
