@@ -598,7 +598,7 @@ fn bounds(half: (f32, f32), mirror: f32, t: f32, radius: f32, rot: (f32, f32)) -
 /// 7,428 to 12,108 bytes of flash (`bash .ci/firmware` with this set for
 /// every target), over its 10,240-byte goal, for the thin beams such
 /// robots seldom carry.
-const DIAGONAL_RUNS: bool = !SKIP_BOUND_CELLS;
+const DIAGONAL_RUNS: bool = !cfg!(target_os = "none");
 
 /// `|sin θ·cos θ|` from which a heading `θ` is within 22.5° of a diagonal
 /// (`sin 45° / 2`): only there can a scan along the diagonal have fewer
