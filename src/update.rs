@@ -1444,7 +1444,9 @@ fn apply_axis<C: Cell>(
 
 /// [`apply_rotated`] along the diagonals (see [`Scan::new_diagonal`]): the
 /// same line loop as [`apply_axis`], with each line's run clipped to the
-/// map by [`Scan::clip`].
+/// map by [`Scan::clip`]. A copy, not a shared generic loop: with one loop
+/// for both (a `const` parameter for the clip) the x86 rig cycle, which
+/// scans along the axes, took 45,821 instructions instead of 44,140.
 #[inline(never)]
 fn apply_diagonal<C: Cell>(
     pattern: &PatternRef<'_>,
