@@ -102,7 +102,7 @@ impl<C: Cell> GridViewMut<'_, C> {
     ///
     /// Work: proportional to the cells covered (see the module docs). No
     /// heap and no recursion; the per-reading state is one `Scan` value of
-    /// 192 bytes on a 64-bit host (under 256, asserted in the tests) plus a
+    /// 216 bytes on a 64-bit host (under 256, asserted in the tests) plus a
     /// few scalars.
     ///
     /// # Errors
