@@ -1760,6 +1760,72 @@ mod tests {
         assert!(parallel > 0, "no half-plane parallel to the runs");
     }
 
+    /// The diagonal scan's cuts fit the sorted bounds' slots too, and both
+    /// kinds of bounds give the same runs from them (soft-float hosts scan
+    /// along the diagonals with the in-order bounds, x86 with the sorted
+    /// ones), over the headings that take the diagonal, both diagonals and
+    /// cones from 0.02° to 180°.
+    #[test]
+    fn diagonal_cuts_fit_both_kinds_of_bounds() {
+        use core::f32::consts::{FRAC_1_SQRT_2, PI};
+        let (cs, t, radius) = (0.1f32, 0.1f32, 2.2f32);
+        let mut parallel = 0;
+        for deg in [
+            0.02f32, 1.0, 20.0, 59.9, 60.0, 60.1, 90.0, 120.0, 179.9, 180.0,
+        ] {
+            let half = 0.5 * deg.to_radians();
+            let (hs, hc) = sincos(half);
+            for k in 0..=200 {
+                // Headings within 22.5° of each of the four diagonal
+                // directions, their ends and the half-angle among them.
+                let quarter = (k % 4) as f32 * 0.5 * PI;
+                let theta = quarter
+                    + PI / 4.0
+                    + match k / 4 {
+                        0 => 0.0,
+                        1 => half,
+                        2 => -half,
+                        3 => PI / 8.0,
+                        4 => -PI / 8.0,
+                        j => (j as f32 / 50.0 - 0.5) * PI / 4.0,
+                    };
+                let (sin, cos) = sincos(theta);
+                let up = sin * cos > 0.0;
+                let h = FRAC_1_SQRT_2;
+                let rot = if up {
+                    ((sin - cos) * h, (cos + sin) * h)
+                } else {
+                    ((-sin - cos) * h, (sin - cos) * h)
+                };
+                let planes = bounds((hs, hc), 1.0, t, radius, rot);
+                let p0 = (-1.237f32, 0.581f32);
+                let cuts = [0, 1, 2, 3].map(|i| cut_diagonal(&planes[i], p0, up, cs, 1.0 / cs));
+                let mut counts = CutCounts::default();
+                let mut sorted_lines = (-60, 60);
+                let sorted = Sorted::from_cuts(&cuts, &mut sorted_lines, &mut counts);
+                assert_eq!(counts.dropped, 0, "{deg}° at {theta}");
+                parallel += counts.whole;
+                let in_order = InOrder::from_cuts(&cuts, &mut (-60, 60), &mut counts);
+                let runs = |range: Option<(f32, f32)>| {
+                    let (lo, hi) = range?;
+                    let (first, last) = (ceil_index(lo, -80, 125), floor_index(hi, -81, 124));
+                    (first <= last).then_some((first, last))
+                };
+                for line in -60..=60 {
+                    let lf = line as f32;
+                    let kept = (sorted_lines.0..=sorted_lines.1).contains(&line);
+                    assert_eq!(
+                        runs(sorted.range(lf).filter(|_| kept)),
+                        runs(in_order.range(lf)),
+                        "{deg}° at {theta}, line {line}"
+                    );
+                }
+            }
+        }
+        // A cone edge along a diagonal gave a half-plane parallel to the runs.
+        assert!(parallel > 0, "no half-plane parallel to the runs");
+    }
+
     /// The cells a scan visits (its runs clipped to the map), counted as
     /// `apply` walks them.
     fn visited<C: Cell>(
