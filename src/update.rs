@@ -615,14 +615,12 @@ const DIAGONAL_SIN_COS: f32 = 0.353_553_4;
 /// lets through.
 #[inline(never)]
 fn diagonal_scan(pattern: &PatternRef<'_>, (sin, cos): (f32, f32), reading: Reading) -> bool {
-    use core::f32::consts::{FRAC_1_SQRT_2, SQRT_2};
+    use core::f32::consts::SQRT_2;
     let meta = pattern.meta;
-    let t = 0.5 * (meta.cell_size + meta.spacing);
     let Some(bands) = Bands::new(reading, meta.cell_size) else {
         return false;
     };
-    let radius = fmin(meta.fov.max_range() + t * SQRT_2, bands.reach());
-    let reach = fmin(meta.fov.max_range(), radius + t * SQRT_2);
+    let Region { t, reach, .. } = Region::new(meta, &bands);
     let width = |rot: (f32, f32)| {
         let (lo, hi) = sector_y_extent(reach, rot, meta.half_angle);
         hi - lo + 2.0 * t * (rot.0.abs() + rot.1.abs())
@@ -632,15 +630,9 @@ fn diagonal_scan(pattern: &PatternRef<'_>, (sin, cos): (f32, f32), reading: Read
     } else {
         (cos, sin)
     };
-    // The frame whose y axis is the direction across the diagonal runs (a
-    // line grows along (−1, 1) or (1, 1); either sign gives the width).
-    let h = FRAC_1_SQRT_2;
-    let across = ((sin - cos) * h, (cos + sin) * h);
-    let across = if sin * cos > 0.0 {
-        across
-    } else {
-        ((sin + cos) * h, (cos - sin) * h)
-    };
+    // Across the diagonal runs: the frame whose y axis is the direction in
+    // which their line number grows.
+    let (_, _, across) = diagonal_frames((sin, cos));
     width(axis) - width(across) * SQRT_2 > DIAGONAL_MIN_SAVING * meta.cell_size
 }
 
@@ -854,6 +846,81 @@ struct Scan<'p> {
     counts: CutCounts,
 }
 
+/// The region a reading's scan visits (module docs): the cone dilated by
+/// the sensor-aligned square of half-side `t`, within `radius` of the
+/// sensor; `support` is the farthest the pattern reaches, `reach` the
+/// radius of the sector whose extent bounds the lines (a visited centre is
+/// `p = s + e` with `s` in the cone, `e` in the square, `|e| <= t·√2`, and
+/// `|p| <= radius`, so `s` lies within `min(r, radius + t·√2)`).
+#[derive(Clone, Copy)]
+struct Region {
+    t: f32,
+    support: f32,
+    radius: f32,
+    reach: f32,
+}
+
+impl Region {
+    #[inline(always)]
+    fn new(meta: &crate::pattern::Meta, bands: &Bands) -> Self {
+        let t = 0.5 * (meta.cell_size + meta.spacing);
+        let support = meta.fov.max_range() + t * core::f32::consts::SQRT_2;
+        let radius = fmin(support, bands.reach());
+        let reach = fmin(meta.fov.max_range(), radius + t * core::f32::consts::SQRT_2);
+        Region {
+            t,
+            support,
+            radius,
+            reach,
+        }
+    }
+}
+
+/// For a heading `(sin, cos)` near a diagonal: whether the runs go along
+/// `(1, 1)` (`up`) rather than `(−1, 1)`, the heading in the frame of the
+/// run direction `â` (at 45° or 135°), and in the frame whose y axis is the
+/// direction in which the line number grows (`(−1, 1)/√2` or `(1, 1)/√2`).
+#[inline(always)]
+fn diagonal_frames((sin, cos): (f32, f32)) -> (bool, (f32, f32), (f32, f32)) {
+    let h = core::f32::consts::FRAC_1_SQRT_2;
+    if sin * cos > 0.0 {
+        let rot = ((sin - cos) * h, (cos + sin) * h);
+        (true, rot, rot)
+    } else {
+        (
+            false,
+            ((-sin - cos) * h, (sin - cos) * h),
+            ((sin + cos) * h, (cos - sin) * h),
+        )
+    }
+}
+
+/// The grid's x and y axes for a sensor at `sensor` heading `(sin, cos)`
+/// (see [`Axis::new`]), and the fixed-point sensor-frame coordinates of
+/// the centre of the cell under the sensor (the anchor of [`Scan::at`]).
+#[inline(always)]
+fn grid_axes(
+    layout: &Layout,
+    sensor: &Pose,
+    (sin, cos): (f32, f32),
+    scale: (f32, i32),
+    table: &Table<'_>,
+) -> (Axis, Axis, (i32, i32)) {
+    let cs = scale.0;
+    let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
+    // `check_extent` holds both sides below 2^18 cells.
+    let (w, h) = (layout.width as i32, layout.height as i32);
+    let x = Axis::new(x0, sensor.x, (w, 1), (cs * cos, -cs * sin), scale, table);
+    let y = Axis::new(y0, sensor.y, (h, w), (cs * sin, cs * cos), scale, table);
+    let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
+    let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
+    let anchor = (
+        table.fixed_point(dx * cos + dy * sin),
+        table.fixed_point(-dx * sin + dy * cos),
+    );
+    (x, y, anchor)
+}
+
 impl<'p> Scan<'p> {
     /// The scan and its range of lines.
     #[inline(always)]
@@ -866,45 +933,32 @@ impl<'p> Scan<'p> {
     ) -> (Self, i32, i32) {
         let meta = pattern.meta;
         let cs = meta.cell_size;
-        let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
         // Runs along x unless the cone points closer to ±y.
         let along_x = cos.abs() >= sin.abs();
-        // The region to visit (module docs): the cone dilated by the
-        // sensor-aligned square of half-side t, within `radius` of the
-        // sensor.
-        let t = 0.5 * (cs + meta.spacing);
-        let support = meta.fov.max_range() + t * core::f32::consts::SQRT_2;
-        let radius = fmin(support, bands.reach());
+        let Region {
+            t,
+            support,
+            radius,
+            reach,
+        } = Region::new(meta, bands);
         let (hs, hc) = meta.half_angle;
         // In (run, line) coordinates the sensor's heading is (sin, cos) or,
         // with the axes swapped, the mirror image (cos, sin).
         let rot = if along_x { (sin, cos) } else { (cos, sin) };
         let mirror = if along_x { 1.0 } else { -1.0 };
-        // Lines: a visited centre is p = s + e with s in the cone, e in the
-        // square (|e| <= t·√2) and |p| <= radius, so s lies in the sector of
-        // radius min(r, radius + t·√2); widen its extent across the runs by
-        // the square's world bounding box.
+        // Lines: the sector's extent across the runs, widened by the
+        // square's world bounding box.
         let margin = t * (cos.abs() + sin.abs());
-        let (e_lo, e_hi) = sector_y_extent(
-            fmin(meta.fov.max_range(), radius + t * core::f32::consts::SQRT_2),
-            rot,
-            (hs, hc),
-        );
+        let (e_lo, e_hi) = sector_y_extent(reach, rot, (hs, hc));
         // Lines and cells beyond this many cells from the map are never
         // visited, which bounds the work for a sensor mounted far off a robot
         // at the edge (ranges beyond them come out empty).
         let slack = fmin((support + margin) / cs + 2.0, 1.0e7) as i32;
         let table = pattern.table();
-        // `check_extent` holds both sides below 2^18 cells.
-        let (w, h) = (layout.width as i32, layout.height as i32);
         // No closures here: LLVM outlines them, and their frames (and the
         // soft-float calls below them) add to the deepest stack.
-        let scale = (cs, slack);
-        let x = Axis::new(x0, sensor.x, (w, 1), (cs * cos, -cs * sin), scale, &table);
-        let y = Axis::new(y0, sensor.y, (h, w), (cs * sin, cs * cos), scale, &table);
+        let (x, y, anchor) = grid_axes(layout, sensor, (sin, cos), (cs, slack), &table);
         let (run, line) = if along_x { (x, y) } else { (y, x) };
-        let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
-        let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
         let to_cell = |c: f32| (c - line.origin) / cs - 0.5;
         let first = ceil_index(
             to_cell(line.sensor + e_lo - margin),
@@ -938,14 +992,7 @@ impl<'p> Scan<'p> {
             slack,
             run,
             line,
-            origin: back(
-                (
-                    table.fixed_point(dx * cos + dy * sin),
-                    table.fixed_point(-dx * sin + dy * cos),
-                ),
-                &run,
-                &line,
-            ),
+            origin: back(anchor, &run, &line),
         };
         (scan, lines.0, lines.1)
     }
@@ -972,47 +1019,27 @@ impl<'p> Scan<'p> {
         use core::f32::consts::{FRAC_1_SQRT_2, SQRT_2};
         let meta = pattern.meta;
         let cs = meta.cell_size;
-        let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
-        let up = sin * cos > 0.0;
-        let t = 0.5 * (cs + meta.spacing);
-        let support = meta.fov.max_range() + t * SQRT_2;
-        let radius = fmin(support, bands.reach());
+        let Region {
+            t,
+            support,
+            radius,
+            reach,
+        } = Region::new(meta, bands);
         let (hs, hc) = meta.half_angle;
         let h = FRAC_1_SQRT_2;
-        // The heading in the frame of the run direction â (at 45° or
-        // 135°), and in the frame whose y axis is the direction ê in which
-        // the line number grows ((−1, 1)/√2 or (1, 1)/√2).
-        let rot = if up {
-            ((sin - cos) * h, (cos + sin) * h)
-        } else {
-            ((-sin - cos) * h, (sin - cos) * h)
-        };
-        let rot_e = if up {
-            rot
-        } else {
-            ((sin + cos) * h, (cos - sin) * h)
-        };
+        let (up, rot, rot_e) = diagonal_frames((sin, cos));
         let margin = t * (rot_e.0.abs() + rot_e.1.abs());
-        let (e_lo, e_hi) = sector_y_extent(
-            fmin(meta.fov.max_range(), radius + t * SQRT_2),
-            rot_e,
-            (hs, hc),
-        );
+        let (e_lo, e_hi) = sector_y_extent(reach, rot_e, (hs, hc));
         let slack = fmin((support + margin) / cs + 2.0, 1.0e7) as i32;
         let table = pattern.table();
         let (w, ht) = (layout.width as i32, layout.height as i32);
-        let scale = (cs, slack);
-        let x = Axis::new(x0, sensor.x, (w, 1), (cs * cos, -cs * sin), scale, &table);
-        let y = Axis::new(y0, sensor.y, (ht, w), (cs * sin, cs * cos), scale, &table);
-        let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
-        let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
-        let anchor = (
-            table.fixed_point(dx * cos + dy * sin),
-            table.fixed_point(-dx * sin + dy * cos),
-        );
+        let (x, y, anchor) = grid_axes(layout, sensor, (sin, cos), (cs, slack), &table);
         // Grid cell (0, 0) is line 0, run 0 in every scan.
         let origin = back(anchor, &x, &y);
-        let (sx, sy) = (sensor.x - x0, sensor.y - y0);
+        let (sx, sy) = (
+            sensor.x - layout.geometry.origin_x(),
+            sensor.y - layout.geometry.origin_y(),
+        );
         let inv_cs = 1.0 / cs;
         // The sensor's line (continuous), the lines that cross the map, the
         // run and line axes, and the clip of line l's runs to the map.
