@@ -16,7 +16,7 @@ import os
 import sys
 from collections import defaultdict
 
-IMPLS = ["cpm", "raycast", "nopattern", "octomap", "octomap_lazy"]
+IMPLS = ["cpm", "raycast", "nopattern", "floor", "floor_eq5", "octomap", "octomap_lazy"]
 
 
 def load(root):
@@ -108,6 +108,9 @@ def main():
         table(results, "rig_cycle", IMPLS, "rig_cycle: one 8-sonar cycle")
         table(results, "reading", IMPLS, "reading: one reading")
         table(results, "pattern_build", ["cpm"], "pattern_build")
+        table(results, "thin_beam", IMPLS, "thin_beam: one 1°, 10 m beam")
+        table(results, "laser_log", IMPLS, "laser_log: 50 scans of a real laser log")
+        table(results, "off_map", IMPLS, "off_map: an 81.8 m cone and the map's edge")
         if any(k[0] == "merge" for k in results):
             print("\n### merge\n")
             print("| case | impl | time | cells | ns/cell | /cpm |")

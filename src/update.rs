@@ -10,10 +10,11 @@
 //! that, Eq. 2 says unknown). The grid is scanned in runs of cells along the
 //! grid axis closest to the cone's axis (rows for a cone pointing within 45°
 //! of ±x, columns otherwise), so runs are as long as the cone; on hosted
-//! targets a thin cone near a diagonal is scanned along that diagonal
-//! instead, when it crosses fewer lines that way (see
-//! `Scan::new_diagonal`: a 1°, 10 m beam at 45° is 6 lines instead of 148,
-//! and the same cells get the same bits); each run's
+//! targets a thin cone between an axis and a diagonal is scanned along a
+//! lattice direction of the grid nearer its own, `(±1, 1)` or `(±2, 1)` and
+//! `(±1, 2)`, when it crosses fewer lines that way (see `Scan::new_lattice`:
+//! a 1°, 10 m beam at 45° is 6 lines instead of 148, and the same cells get
+//! the same bits); each run's
 //! interval is cut by four half-planes, linear in the line number: the
 //! cone's two edges, each moved out by the dilation, and the tangents that
 //! close it within that circle (the line behind the sensor and the tangent
@@ -102,8 +103,8 @@ impl<C: Cell> GridViewMut<'_, C> {
     ///
     /// Work: proportional to the cells covered (see the module docs). No
     /// heap and no recursion; the per-reading state is one `Scan` value of
-    /// 216 bytes on a 64-bit host (under 256, asserted in the tests) plus a
-    /// few scalars.
+    /// under 232 bytes on a 64-bit host (232 with the tests' own fields,
+    /// under 256, asserted in the tests) plus a few scalars.
     ///
     /// # Errors
     /// [`Error::NonFinite`] for a NaN/∞ pose or reading,
@@ -274,41 +275,28 @@ fn all_cuts(planes: &[HalfPlane; 4], line0: (f32, f32, f32, f32)) -> [(Side, Lin
     ]
 }
 
-/// A [`HalfPlane`] of [`bounds`], given in the orthonormal frame of a
-/// diagonal scan's run direction `â` and `b̂` (`â` turned by +90°), as a
-/// bound on the runs of that scan, whose run step is `√2·Cs·â` and line
-/// step `Cs·ŷ` (runs along `(1, 1)`, `up`) or `Cs·x̂` (runs along
-/// `(−1, 1)`). `p0` is `(â·P₀, b̂·P₀)`, `P₀` the offset of grid cell
-/// `(0, 0)`'s centre from the sensor. In the scan's coordinates the
-/// half-plane is `n₀ + Cs·(run·nx + line·ny) >= 0`, with `nx = √2·n_â`,
-/// `ny = (n_â ± n_b̂)/√2` and `n₀ = n·P₀ + off`.
+/// A [`HalfPlane`] of [`bounds`] in world offsets from the sensor, as a
+/// bound on the runs of a lattice scan ([`Scan::new_lattice`]) whose run
+/// step is the world vector `r` (`Cs·d`) and line step `e` (`Cs·e`), with
+/// `p0` the offset of the centre of its cell at line 0, run 0. The cell at
+/// `(line, run)` is in the half-plane when `n₀ + run·(n·r) + line·(n·e)
+/// >= 0`, `n₀ = n·p0 + off`: a bound on the run for `n·r ≠ 0`, a test of
+/// the line for `n·r = 0`.
 #[inline(always)]
-fn cut_diagonal(plane: &HalfPlane, p0: (f32, f32), up: bool, cs: f32, inv_cs: f32) -> (Side, Lin) {
-    use core::f32::consts::FRAC_1_SQRT_2;
-    let sum = (plane.nx + plane.ny) * FRAC_1_SQRT_2;
-    let ny = if up { sum } else { -sum };
+fn cut_lattice(plane: &HalfPlane, p0: (f32, f32), r: (f32, f32), e: (f32, f32)) -> (Side, Lin) {
+    let nr = plane.nx * r.0 + plane.ny * r.1;
+    let ne = plane.nx * e.0 + plane.ny * e.1;
     let n0 = plane.nx * p0.0 + plane.ny * p0.1 + plane.off;
-    if plane.nx == 0.0 {
-        return (
-            Side::Whole,
-            Lin {
-                c0: n0,
-                c1: ny * cs,
-            },
-        );
+    if nr == 0.0 {
+        return (Side::Whole, Lin { c0: n0, c1: ne });
     }
-    // 1/nx = (1/n_â)/√2.
-    let k = plane.inv_nx * FRAC_1_SQRT_2;
-    let side = if plane.nx > 0.0 {
-        Side::Lower
-    } else {
-        Side::Upper
-    };
+    let k = 1.0 / nr;
+    let side = if nr > 0.0 { Side::Lower } else { Side::Upper };
     (
         side,
         Lin {
-            c0: -n0 * k * inv_cs,
-            c1: -ny * k,
+            c0: -n0 * k,
+            c1: -ne * k,
         },
     )
 }
@@ -592,34 +580,100 @@ fn bounds(half: (f32, f32), mirror: f32, t: f32, radius: f32, rot: (f32, f32)) -
     }
 }
 
-/// Whether a scan may run along the grid's diagonals ([`Scan::new_diagonal`]):
-/// on hosted targets. Not on microcontrollers: the second set-up and line
-/// loop took the Cortex-M4F footprint firmware's update + rig + merge from
-/// 7,428 to 12,108 bytes of flash (`bash .ci/firmware` with this set for
-/// every target), over its 10,240-byte goal, for the thin beams such
-/// robots seldom carry.
-const DIAGONAL_RUNS: bool = !cfg!(target_os = "none");
+/// Whether a scan may run along a lattice direction of the grid other than
+/// an axis ([`Scan::new_lattice`]): on hosted targets. Not on
+/// microcontrollers: with scans along the diagonals (before the `(2, 1)`
+/// directions), the second set-up and line loop took the Cortex-M4F
+/// footprint firmware's update + rig + merge from 7,428 to 12,108 bytes of
+/// flash (`bash .ci/firmware` with this set for every target), over its
+/// 10,240-byte goal, for the thin beams such robots seldom carry.
+const LATTICE_RUNS: bool = !cfg!(target_os = "none");
 
-/// `|sin θ·cos θ|` from which a heading `θ` is within 22.5° of a diagonal
-/// (`sin 45° / 2`): only there can a scan along the diagonal have fewer
-/// lines ([`diagonal_scan`]).
-const DIAGONAL_SIN_COS: f32 = 0.353_553_4;
+/// `|sin θ·cos θ|` from which a heading `θ` is more than `atan ⅓` (18.4°)
+/// from both axes (`3/10 = sin 2θ / 2` there): only there can a scan along
+/// a lattice direction have fewer lines than one along the nearer axis
+/// ([`lattice_scan`]). Nearer the axis, a run along `(3, 1)` would be
+/// needed, which is not done.
+const LATTICE_SIN_COS: f32 = 0.3;
 
-/// Whether a scan along the diagonal crosses the dilated cone of this
-/// reading in [`DIAGONAL_MIN_SAVING`] lines fewer than one along the nearer
-/// axis: the cone's extent across the runs, over the lines' spacing (`Cs`
-/// along an axis, `Cs/√2` along a diagonal). The cells visited are the
-/// same either way; each line costs its run's set-up. A thin beam crosses
-/// fewer diagonal lines from `tan θ = ½` (26.6°) to 45°. About 130
-/// instructions on x86, for the readings [`thin_enough_for_diagonal`]
-/// lets through.
+/// A direction of runs across the grid other than an axis, and the step
+/// from one line to the next: cell `(ix, iy) = base + run·d + line·e`
+/// ([`Scan::new_lattice`] chooses `base` so that the runs on the map are
+/// `0..len`). `d` and `e` span the grid's cells one to one (`d.0·e.1 −
+/// d.1·e.0 = ±1`, the `det`), so each cell is in one line and one run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Lattice {
+    d: (i32, i32),
+    e: (i32, i32),
+    /// `|d|`: lines are `Cs/|d|` apart across the runs.
+    norm: f32,
+}
+
+impl Lattice {
+    /// The lattice of run step `d`, line step `e` and `|d| = norm`.
+    const fn new(d: (i32, i32), e: (i32, i32), norm: f32) -> Self {
+        Lattice { d, e, norm }
+    }
+
+    /// `ĝ` (see [`Lattice::across`]).
+    #[inline(always)]
+    fn g(&self) -> (f32, f32) {
+        let k = self.det() as f32 / self.norm;
+        (-(self.d.1 as f32) * k, self.d.0 as f32 * k)
+    }
+
+    /// The base cell for runs `len` cells long on the map: `(len − 1, 0)`
+    /// where the run index counts x backwards (`d = (−1, 2)`), so that it
+    /// counts from 0; `(0, 0)` otherwise.
+    #[inline(always)]
+    const fn base(&self, len: i32) -> (i32, i32) {
+        if self.e.0 == 0 && self.det() * self.e.1 < 0 {
+            (len - 1, 0)
+        } else {
+            (0, 0)
+        }
+    }
+
+    /// `d.0·e.1 − d.1·e.0`, `±1`.
+    #[inline(always)]
+    const fn det(&self) -> i32 {
+        self.d.0 * self.e.1 - self.d.1 * self.e.0
+    }
+}
+
+/// `√5`, the length of a `(2, 1)` step.
+const SQRT_5: f32 = 2.236_068;
+
+/// The six lattice directions: the two diagonals, then the four `(2, 1)`
+/// ones. Each `e` is the unit step along the axis whose cells the run
+/// index counts (`x` for `d = (1, 1)`, `(1, 2)` and `(−1, 2)`, `y` for the
+/// others), so that every run step and line step has a positive or a
+/// wrapping buffer stride on a map at least 3 cells wide.
+const LATTICES: [Lattice; 6] = [
+    Lattice::new((1, 1), (0, 1), core::f32::consts::SQRT_2),
+    Lattice::new((-1, 1), (1, 0), core::f32::consts::SQRT_2),
+    Lattice::new((2, 1), (1, 0), SQRT_5),
+    Lattice::new((-2, 1), (1, 0), SQRT_5),
+    Lattice::new((1, 2), (0, 1), SQRT_5),
+    Lattice::new((-1, 2), (0, 1), SQRT_5),
+];
+
+/// The lattice scan of this reading, if its lattice direction
+/// ([`candidate`]) crosses the dilated cone in [`LATTICE_MIN_SAVING`] lines
+/// fewer than the scan along the nearer axis: the cone's extent across the
+/// runs, over the lines' spacing (`Cs` along an axis, `Cs/√2` along a
+/// diagonal, `Cs/√5` along a `(2, 1)` direction). The cells visited are the
+/// same either way; each line costs its run's set-up. About 130
+/// instructions on x86, for the readings [`thin_enough_for_lattice`] lets
+/// through.
 #[inline(never)]
-fn diagonal_scan(pattern: &PatternRef<'_>, (sin, cos): (f32, f32), reading: Reading) -> bool {
-    use core::f32::consts::SQRT_2;
+fn lattice_scan(
+    pattern: &PatternRef<'_>,
+    (sin, cos): (f32, f32),
+    reading: Reading,
+) -> Option<Lattice> {
     let meta = pattern.meta;
-    let Some(bands) = Bands::new(reading, meta.cell_size) else {
-        return false;
-    };
+    let bands = Bands::new(reading, meta.cell_size)?;
     let Region { t, reach, .. } = Region::new(meta, &bands);
     let width = |rot: (f32, f32)| {
         let (lo, hi) = sector_y_extent(reach, rot, meta.half_angle);
@@ -630,28 +684,59 @@ fn diagonal_scan(pattern: &PatternRef<'_>, (sin, cos): (f32, f32), reading: Read
     } else {
         (cos, sin)
     };
-    // Across the diagonal runs: the frame whose y axis is the direction in
-    // which their line number grows.
-    let (_, _, across) = diagonal_frames((sin, cos));
-    width(axis) - width(across) * SQRT_2 > DIAGONAL_MIN_SAVING * meta.cell_size
+    let lattice = candidate((sin, cos));
+    let fewer = width(axis) - width(lattice.across((sin, cos))) * lattice.norm;
+    (fewer > LATTICE_MIN_SAVING * meta.cell_size).then_some(lattice)
 }
 
-/// Whether a diagonal scan could save [`DIAGONAL_MIN_SAVING`] lines at any
-/// heading: at 45° (where it saves the most) a sector of range `r` and
+/// `|sin θ·cos θ|` from which a heading `θ` is nearer a diagonal than
+/// `atan ⅔` (33.7°) from the axes is (`6/13 = sin 2θ / 2` there).
+const DIAGONAL_SIN_COS: f32 = 0.461_538_47;
+
+/// The lattice direction [`lattice_scan`] weighs against the axis for a
+/// heading `(sin, cos)`: the diagonal of its quadrant within 11.3° of it
+/// ([`DIAGONAL_SIN_COS`]), else the `(2, 1)` direction of its octant. For
+/// a beam of no width, the one that crosses the fewest lines: along a
+/// direction at `φ` from the heading over a length `L`, the beam crosses
+/// `L·|sin φ|·|d|/Cs` lines, and the diagonal's equals the `(2, 1)`
+/// direction's at `tan θ = ⅔`; the axis's equals the `(2, 1)` direction's at
+/// `tan θ = ⅓` ([`LATTICE_SIN_COS`]). (A wider cone's own width favours the
+/// sparser lines a little; one candidate keeps the choice at one width
+/// against the axis's.)
+#[inline(always)]
+fn candidate((sin, cos): (f32, f32)) -> Lattice {
+    let same_signs = sin * cos > 0.0;
+    let k = if libm::fabsf(sin * cos) >= DIAGONAL_SIN_COS {
+        usize::from(!same_signs)
+    } else {
+        match (cos.abs() >= sin.abs(), same_signs) {
+            (true, true) => 2,
+            (true, false) => 3,
+            (false, true) => 4,
+            (false, false) => 5,
+        }
+    };
+    LATTICES[k]
+}
+
+/// Whether a lattice scan could save [`LATTICE_MIN_SAVING`] lines at any
+/// heading: at 45°, where the diagonal saves the most (more than a `(2, 1)`
+/// direction does at 26.6° for any cone), a sector of range `r` and
 /// half-angle `a` is `r·sin(45° + a)` wide across an axis's lines and
 /// `2·r·sin a` across a diagonal's, whose lines are `Cs/√2` apart (the
 /// dilations' margins are the same at 45°). False for the paper's sonar at
-/// 10 cm (6.6 lines), so that its readings skip [`diagonal_scan`].
+/// 10 cm (6.6 lines), so that its readings skip [`lattice_scan`]; true
+/// only for half-angles below `atan ⅓` (18.4°).
 #[inline(always)]
-fn thin_enough_for_diagonal(pattern: &PatternRef<'_>) -> bool {
+fn thin_enough_for_lattice(pattern: &PatternRef<'_>) -> bool {
     use core::f32::consts::{FRAC_1_SQRT_2, SQRT_2};
     let meta = pattern.meta;
     let (hs, hc) = meta.half_angle;
     let saving = meta.fov.max_range() * ((hc + hs) * FRAC_1_SQRT_2 - 2.0 * SQRT_2 * hs);
-    saving > DIAGONAL_MIN_SAVING * meta.cell_size
+    saving > LATTICE_MIN_SAVING * meta.cell_size
 }
 
-/// Lines a diagonal scan must save over a scan along the axis to be taken:
+/// Lines a lattice scan must save over a scan along the axis to be taken:
 /// its set-up, out-of-line call, clip per line and run loop cost some of
 /// what the lines save. Measured on x86 (callgrind) with the paper's sonar
 /// at 10 cm, which saves at most seven lines (at 45°), scanned along the
@@ -660,7 +745,7 @@ fn thin_enough_for_diagonal(pattern: &PatternRef<'_>) -> bool {
 /// 9,386 against 9,349 and 5,443 against 5,334 at 35°. Over the rig and
 /// moving-robot cases of `scripts/icount`, thresholds of 0, 4 and 8 lines
 /// came within 0.6 % of each other, 8 the lowest on the rig cycles.
-const DIAGONAL_MIN_SAVING: f32 = 8.0;
+const LATTICE_MIN_SAVING: f32 = 8.0;
 
 /// `cos 30°`: cones up to this half-angle are closed by the line behind
 /// the sensor and one tangent, wider ones by two tangents ([`bounds`]).
@@ -791,15 +876,6 @@ fn step_by(p: (i32, i32), (k, m): (i32, i32), (a, b): ((i32, i32), (i32, i32))) 
     )
 }
 
-/// `a + sign·b` for fixed-point steps, in wrapping arithmetic.
-#[inline(always)]
-fn add_steps(a: (i32, i32), b: (i32, i32), sign: i32) -> (i32, i32) {
-    (
-        a.0.wrapping_add(b.0.wrapping_mul(sign)),
-        a.1.wrapping_add(b.1.wrapping_mul(sign)),
-    )
-}
-
 /// The fixed-point coordinates of cell `(0, 0)` from those of the cell
 /// under the sensor, `anchor` (see [`Scan::at`]).
 #[inline(always)]
@@ -837,10 +913,19 @@ struct Scan<'p> {
     /// `|run step|²` in fixed point: the second difference of `Dc²` along
     /// a run.
     step2: i64,
-    /// For a scan along the diagonals, `(s, p, q)`: line `l`'s cells on
-    /// the map are the runs `max(0, s·l + p)..=min(run.len − 1, s·l + q)`
-    /// (see [`Scan::new_diagonal`]); `s` is 0 for a scan along an axis.
-    clip: (i32, i32, i32),
+    /// For a lattice scan ([`Scan::new_lattice`]), the runs of each line
+    /// that lie within the map across the grid axis the run index does not
+    /// count (within the other, they are `0..run.len`), and the buffer index
+    /// of the cell at line 0, run 0; unused by a scan along an axis.
+    clip: Clip,
+    row0: i32,
+    /// The index of the lattice in [`LATTICES`], for the tests (`None`
+    /// along an axis).
+    #[cfg(test)]
+    lattice: Option<u8>,
+    /// The lines that cross the map, for the tests.
+    #[cfg(test)]
+    map_lines: (i32, i32),
     /// What the set-up did with the half-planes (for the tests).
     #[cfg(test)]
     counts: CutCounts,
@@ -876,21 +961,80 @@ impl Region {
     }
 }
 
-/// For a heading `(sin, cos)` near a diagonal: whether the runs go along
-/// `(1, 1)` (`up`) rather than `(−1, 1)`, the heading in the frame of the
-/// run direction `â` (at 45° or 135°), and in the frame whose y axis is the
-/// direction in which the line number grows (`(−1, 1)/√2` or `(1, 1)/√2`).
-#[inline(always)]
-fn diagonal_frames((sin, cos): (f32, f32)) -> (bool, (f32, f32), (f32, f32)) {
-    let h = core::f32::consts::FRAC_1_SQRT_2;
-    if sin * cos > 0.0 {
-        let rot = ((sin - cos) * h, (cos + sin) * h);
-        (true, rot, rot)
-    } else {
+impl Lattice {
+    /// The heading `(sin, cos)` in the frame whose y axis is the unit
+    /// vector `ĝ = det·(−d.1, d.0)/|d|`, across the runs in the direction in
+    /// which the line number grows (its x axis `ĝ` turned by −90°): the
+    /// frame in which the sector's y extent gives the range of lines.
+    #[inline(always)]
+    fn across(&self, (sin, cos): (f32, f32)) -> (f32, f32) {
+        let g = self.g();
+        (cos * g.0 + sin * g.1, cos * g.1 - sin * g.0)
+    }
+
+    /// The line of the point `(px, py)` in continuous cell coordinates of
+    /// the grid (cell centres at integers), for base cell `base`.
+    #[inline(always)]
+    fn line_of(&self, (px, py): (f32, f32), base: (i32, i32)) -> f32 {
+        let (dx, dy) = (px - base.0 as f32, py - base.1 as f32);
+        self.det() as f32 * (self.d.0 as f32 * dy - self.d.1 as f32 * dx)
+    }
+
+    /// The line and run of grid cell `(ix, iy)`, for base cell `base` (the
+    /// tests' inverse of `base + run·d + line·e`).
+    #[cfg(test)]
+    fn line_run(&self, (ix, iy): (i32, i32), base: (i32, i32)) -> (i32, i32) {
+        let (dx, dy) = (ix - base.0, iy - base.1);
+        let det = self.det();
         (
-            false,
-            ((-sin - cos) * h, (sin - cos) * h),
-            ((sin + cos) * h, (cos - sin) * h),
+            det * (self.d.0 * dy - self.d.1 * dx),
+            det * (self.e.1 * dx - self.e.0 * dy),
+        )
+    }
+}
+
+/// The runs of a lattice scan's line that lie within one axis of the map
+/// (the one `e` steps along, see [`Scan::clip`]): cell `base + run·d +
+/// line·e` has coordinate `o + k·run + line` on it (`k = ±1` or `±2`),
+/// within `0..n`, so the runs from `−((p + m·line) >> s)` to `(q − m·line)
+/// >> s` with `m = ±1`, `s` 1 for `|k| = 2` (an arithmetic shift is the
+/// floor of a division by 2, and `−⌊−x/2⌋` its ceiling).
+#[derive(Debug, Clone, Copy, Default)]
+struct Clip {
+    p: i32,
+    q: i32,
+    m: i32,
+}
+
+impl Clip {
+    /// The clip of coordinate `o + k·run + line` to `0..n`.
+    #[inline(always)]
+    fn new(o: i32, k: i32, n: i32) -> Self {
+        // k·run ∈ [−(o + l), n − 1 − o − l].
+        if k > 0 {
+            Clip {
+                p: o,
+                q: n - 1 - o,
+                m: 1,
+            }
+        } else {
+            Clip {
+                p: n - 1 - o,
+                q: o,
+                m: -1,
+            }
+        }
+    }
+
+    /// The runs of line `line` within this axis of the map, `(a, b)`, for
+    /// `|k| = 2` (`HALF`) or 1.
+    #[inline(always)]
+    fn at<const HALF: bool>(&self, line: i32) -> (i32, i32) {
+        let s = i32::from(HALF);
+        let ml = self.m.wrapping_mul(line);
+        (
+            -(self.p.wrapping_add(ml) >> s),
+            self.q.wrapping_sub(ml) >> s,
         )
     }
 }
@@ -985,7 +1129,12 @@ impl<'p> Scan<'p> {
             #[cfg(test)]
             counts,
             step2,
-            clip: (0, 0, 0),
+            clip: Clip::default(),
+            row0: 0,
+            #[cfg(test)]
+            lattice: None,
+            #[cfg(test)]
+            map_lines: (0, line.len - 1),
             table,
             bands: bands.fixed(table.scale),
             cuts,
@@ -997,26 +1146,30 @@ impl<'p> Scan<'p> {
         (scan, lines.0, lines.1)
     }
 
-    /// [`Scan::new`] for a cone within 22.5° of a diagonal of the grid
-    /// ([`DIAGONAL_RUNS`]): runs along the diagonal closer to the cone's
-    /// axis, so that a thin beam at 45° is a few long runs instead of a
-    /// line per cell. Along `(1, 1)` (`up`, a heading in the first or third
-    /// quadrant) line `l = iy − ix` and run `r = ix`; along `(−1, 1)` line
-    /// `l = ix + iy` and run `r = iy`. A cell's fixed-point coordinates are
-    /// the same integers as in a scan along an axis (the run step is the
-    /// sum or difference of the two axis steps), so every cell gets the
-    /// same value either way: only the order and number of runs differ.
-    /// The region visited is the same dilated cone, its half-planes
-    /// expressed in the diagonal run and line steps ([`cut_diagonal`]).
-    #[inline(always)]
-    fn new_diagonal(
+    /// [`Scan::new`] for a thin cone between an axis and a diagonal of the
+    /// grid ([`LATTICE_RUNS`], [`lattice_scan`]): runs along the lattice
+    /// direction `d` of `lattice` nearer the cone's axis, so that a thin
+    /// beam at 45° or 26.6° is a few long runs instead of a line per cell or
+    /// two. Cell `(ix, iy) = base + run·d + line·e`: along `(1, 1)` line `l
+    /// = iy − ix` and run `r = ix`; along `(2, 1)` line `l = ix − 2·iy` and
+    /// run `r = iy`; along `(−1, 2)` the base is the map's last column, so
+    /// that `r = w − 1 − ix` counts from 0. A cell's fixed-point coordinates
+    /// are the same integers as in a scan along an axis (the run and line
+    /// steps are integer sums of the two axis steps), so every cell gets the
+    /// same value either way: only the order and number of runs differ. The
+    /// region visited is the same dilated cone, its half-planes expressed
+    /// in the lattice's run and line steps ([`cut_lattice`]), and each
+    /// line's runs are clipped to the map on both axes ([`Clip`]). Needs a
+    /// map at least 3 cells wide and high (the buffer strides).
+    #[inline(never)]
+    fn new_lattice(
         pattern: &PatternRef<'p>,
         layout: &Layout,
         sensor: &Pose,
         (sin, cos): (f32, f32),
         bands: &Bands,
+        lattice: Lattice,
     ) -> (Self, i32, i32) {
-        use core::f32::consts::{FRAC_1_SQRT_2, SQRT_2};
         let meta = pattern.meta;
         let cs = meta.cell_size;
         let Region {
@@ -1026,69 +1179,69 @@ impl<'p> Scan<'p> {
             reach,
         } = Region::new(meta, bands);
         let (hs, hc) = meta.half_angle;
-        let h = FRAC_1_SQRT_2;
-        let (up, rot, rot_e) = diagonal_frames((sin, cos));
+        let rot_e = lattice.across((sin, cos));
         let margin = t * (rot_e.0.abs() + rot_e.1.abs());
         let (e_lo, e_hi) = sector_y_extent(reach, rot_e, (hs, hc));
         let slack = fmin((support + margin) / cs + 2.0, 1.0e7) as i32;
         let table = pattern.table();
         let (w, ht) = (layout.width as i32, layout.height as i32);
         let (x, y, anchor) = grid_axes(layout, sensor, (sin, cos), (cs, slack), &table);
-        // Grid cell (0, 0) is line 0, run 0 in every scan.
-        let origin = back(anchor, &x, &y);
-        let (sx, sy) = (
-            sensor.x - layout.geometry.origin_x(),
-            sensor.y - layout.geometry.origin_y(),
-        );
-        let inv_cs = 1.0 / cs;
-        // The sensor's line (continuous), the lines that cross the map, the
-        // run and line axes, and the clip of line l's runs to the map.
-        let (l_sensor, (l_min, l_max), run, line, clip) = if up {
-            (
-                (sy - sx) * inv_cs,
-                (1 - w, ht - 1),
-                Axis {
-                    len: w,
-                    stride: w + 1,
-                    step: add_steps(x.step, y.step, 1),
-                    ..x
-                },
-                Axis { stride: w, ..y },
-                (-1, 0, ht - 1),
-            )
-        } else {
-            (
-                (sx + sy) * inv_cs - 1.0,
-                (0, w + ht - 2),
-                Axis {
-                    len: ht,
-                    stride: w - 1,
-                    step: add_steps(y.step, x.step, -1),
-                    ..y
-                },
-                Axis { stride: 1, ..x },
-                (1, 1 - w, 0),
-            )
+        let Lattice { d, e, .. } = lattice;
+        // The runs' length on the map: the run index counts the cells of x
+        // (e along y) or of y (e along x).
+        let len = if e.0 == 0 { w } else { ht };
+        let base = lattice.base(len);
+        let origin = step_by(back(anchor, &x, &y), base, (x.step, y.step));
+        let steps = (x.step, y.step);
+        let run = Axis {
+            len,
+            stride: d.1 * w + d.0,
+            step: step_by((0, 0), d, steps),
+            ..x
         };
+        let line = Axis {
+            stride: e.1 * w + e.0,
+            step: step_by((0, 0), e, steps),
+            ..y
+        };
+        let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
+        let inv_cs = 1.0 / cs;
+        let sensor_cell = (
+            (sensor.x - x0) * inv_cs - 0.5,
+            (sensor.y - y0) * inv_cs - 0.5,
+        );
+        let l_sensor = lattice.line_of(sensor_cell, base);
+        // The lines that cross the map: the line is `cx·ix + cy·iy` less
+        // the base cell's, extreme at the map's corners.
+        let (cx, cy) = (-lattice.det() * d.1, lattice.det() * d.0);
+        let at_base = cx * base.0 + cy * base.1;
+        let (xw, yh) = (cx * (w - 1), cy * (ht - 1));
+        let l_min = xw.min(0) + yh.min(0) - at_base;
+        let l_max = xw.max(0) + yh.max(0) - at_base;
+        // Lines are Cs/|d| apart: the slack in lines is up to |d| < 3 times
+        // that in cells.
+        let line_slack = 3 * slack;
+        let scale = lattice.norm * inv_cs;
         let first = ceil_index(
-            l_sensor + (e_lo - margin) * SQRT_2 * inv_cs,
-            l_min - slack,
-            l_max + slack + 1,
+            l_sensor + (e_lo - margin) * scale,
+            l_min - line_slack,
+            l_max + line_slack + 1,
         );
         let last = floor_index(
-            l_sensor + (e_hi + margin) * SQRT_2 * inv_cs,
-            l_min - slack - 1,
-            l_max + slack,
+            l_sensor + (e_hi + margin) * scale,
+            l_min - line_slack - 1,
+            l_max + line_slack,
         );
-        // Offset of cell (0, 0)'s centre from the sensor, along â and b̂.
-        let (px, py) = (0.5 * cs - sx, 0.5 * cs - sy);
-        let p0 = if up {
-            ((px + py) * h, (py - px) * h)
-        } else {
-            ((py - px) * h, -(px + py) * h)
-        };
-        let planes = bounds((hs, hc), 1.0, t, radius, rot);
-        let cut = |k: usize| cut_diagonal(&planes[k], p0, up, cs, inv_cs);
+        // Offset of the base cell's centre from the sensor, and the run and
+        // line steps, in world metres.
+        let p0 = (
+            x0 + (base.0 as f32 + 0.5) * cs - sensor.x,
+            y0 + (base.1 as f32 + 0.5) * cs - sensor.y,
+        );
+        let r_world = (d.0 as f32 * cs, d.1 as f32 * cs);
+        let e_world = (e.0 as f32 * cs, e.1 as f32 * cs);
+        let planes = bounds((hs, hc), 1.0, t, radius, (sin, cos));
+        let cut = |k: usize| cut_lattice(&planes[k], p0, r_world, e_world);
         let mut lines = (first, last);
         let mut counts = CutCounts::default();
         let cuts = Cuts::from_cuts(&[cut(0), cut(1), cut(2), cut(3)], &mut lines, &mut counts);
@@ -1097,7 +1250,20 @@ impl<'p> Scan<'p> {
             #[cfg(test)]
             counts,
             step2,
-            clip,
+            // Across the axis that e steps along.
+            clip: if e.0 == 0 {
+                Clip::new(base.1, d.1, ht)
+            } else {
+                Clip::new(base.0, d.0, w)
+            },
+            row0: base.1 * w + base.0,
+            #[cfg(test)]
+            lattice: LATTICES
+                .iter()
+                .position(|l| *l == lattice)
+                .and_then(|i| u8::try_from(i).ok()),
+            #[cfg(test)]
+            map_lines: (l_min, l_max),
             table,
             bands: bands.fixed(table.scale),
             cuts,
@@ -1107,6 +1273,14 @@ impl<'p> Scan<'p> {
             origin,
         };
         (scan, lines.0, lines.1)
+    }
+
+    /// The runs of line `line` that lie on the map in a lattice scan,
+    /// `(a, b)` (empty if `a > b`).
+    #[inline(always)]
+    fn clip_at<const HALF: bool>(&self, line: i32) -> (i32, i32) {
+        let (a, b) = self.clip.at::<HALF>(line);
+        (a.max(0), b.min(self.run.len - 1))
     }
 
     /// The cells `[lo, hi]` to visit in line `line` (`None` if none),
@@ -1133,8 +1307,8 @@ impl<'p> Scan<'p> {
         step_by(self.origin, (line, run), (self.line.step, self.run.step))
     }
 
-    /// The scan [`apply_rotated`] makes of `reading` (along a diagonal or
-    /// an axis), and its lines.
+    /// The scan [`apply_rotated`] makes of `reading` (along a lattice
+    /// direction or an axis), and its lines.
     #[cfg(test)]
     fn as_applied(
         pattern: &PatternRef<'p>,
@@ -1144,8 +1318,8 @@ impl<'p> Scan<'p> {
     ) -> (Self, i32, i32) {
         let rotation = sincos(sensor.theta);
         let bands = Bands::new(reading, pattern.meta.cell_size).unwrap();
-        if use_diagonal(pattern, rotation, reading) {
-            Self::new_diagonal(pattern, layout, sensor, rotation, &bands)
+        if let Some(lattice) = use_lattice(pattern, layout, rotation, reading) {
+            Self::new_lattice(pattern, layout, sensor, rotation, &bands, lattice)
         } else {
             Self::new(pattern, layout, sensor, rotation, &bands)
         }
@@ -1154,20 +1328,22 @@ impl<'p> Scan<'p> {
     /// The line and run of grid cell `(ix, iy)` in this scan.
     #[cfg(test)]
     fn line_run(&self, ix: i32, iy: i32) -> (i32, i32) {
-        match self.clip.0 {
-            -1 => (iy - ix, ix),
-            1 => (ix + iy, iy),
-            _ if self.run.stride == 1 => (iy, ix),
-            _ => (ix, iy),
+        match self.lattice.and_then(|i| LATTICES.get(usize::from(i))) {
+            Some(lattice) => lattice.line_run((ix, iy), lattice.base(self.run.len)),
+            None if self.run.stride == 1 => (iy, ix),
+            None => (ix, iy),
         }
     }
 
     /// The cells of line `line` on the map, `(a, b)` (empty if `a > b`).
     #[cfg(test)]
     fn on_map(&self, line: i32) -> (i32, i32) {
-        let (s, p, q) = self.clip;
-        if s != 0 {
-            ((s * line + p).max(0), (s * line + q).min(self.run.len - 1))
+        if let Some(i) = self.lattice {
+            if LATTICES.get(usize::from(i)).is_some_and(|l| l.norm > 2.0) {
+                self.clip_at::<true>(line)
+            } else {
+                self.clip_at::<false>(line)
+            }
         } else if line >= 0 && line < self.line.len {
             (0, self.run.len - 1)
         } else {
@@ -1363,9 +1539,9 @@ pub(crate) fn apply<C: Cell>(
 
 /// [`apply`] with the sensor's heading given as `(sin θ, cos θ)` (a rig or
 /// a scan composes it without a `sincos` per sensor). On hosts a thin cone
-/// near a diagonal of the grid is scanned along it ([`Scan::new_diagonal`]);
-/// each kind of scan is a function of its own, so that neither's code and
-/// registers depend on the other's.
+/// between an axis and a diagonal of the grid is scanned along a lattice
+/// direction ([`Scan::new_lattice`]); each kind of scan is a function of
+/// its own, so that neither's code and registers depend on the other's.
 #[inline(always)]
 pub(crate) fn apply_rotated<C: Cell>(
     pattern: &PatternRef<'_>,
@@ -1374,22 +1550,34 @@ pub(crate) fn apply_rotated<C: Cell>(
     rotation: (f32, f32),
     reading: Reading,
 ) -> Update {
-    if use_diagonal(pattern, rotation, reading) {
-        return apply_diagonal(pattern, grid, sensor, rotation, reading);
+    if let Some(lattice) = use_lattice(pattern, grid.layout(), rotation, reading) {
+        return apply_on_lattice(pattern, grid, sensor, rotation, reading, lattice);
     }
     apply_axis(pattern, grid, sensor, rotation, reading)
 }
 
-/// Whether [`apply_rotated`] scans this reading along a diagonal: on a
-/// host ([`DIAGONAL_RUNS`]), for a heading within 22.5° of a diagonal, a
-/// cone thin enough ([`thin_enough_for_diagonal`]) and a reading whose
-/// scan it shortens by enough lines ([`diagonal_scan`]).
+/// The lattice direction [`apply_rotated`] scans this reading along, if
+/// any: on a host ([`LATTICE_RUNS`]) and a map at least 3 cells wide and
+/// high, for a heading more than 18.4° from both axes
+/// ([`LATTICE_SIN_COS`]), a cone thin enough ([`thin_enough_for_lattice`])
+/// and a reading whose scan it shortens by enough lines ([`lattice_scan`]).
 #[inline(always)]
-fn use_diagonal(pattern: &PatternRef<'_>, rotation: (f32, f32), reading: Reading) -> bool {
-    DIAGONAL_RUNS
-        && libm::fabsf(rotation.0 * rotation.1) >= DIAGONAL_SIN_COS
-        && thin_enough_for_diagonal(pattern)
-        && diagonal_scan(pattern, rotation, reading)
+fn use_lattice(
+    pattern: &PatternRef<'_>,
+    layout: &Layout,
+    rotation: (f32, f32),
+    reading: Reading,
+) -> Option<Lattice> {
+    if LATTICE_RUNS
+        && libm::fabsf(rotation.0 * rotation.1) >= LATTICE_SIN_COS
+        && layout.width >= 3
+        && layout.height >= 3
+        && thin_enough_for_lattice(pattern)
+    {
+        lattice_scan(pattern, rotation, reading)
+    } else {
+        None
+    }
 }
 
 /// What a reading says before any cell is visited: its [`Outcome`] in an
@@ -1469,18 +1657,37 @@ fn apply_axis<C: Cell>(
     update
 }
 
-/// [`apply_rotated`] along the diagonals (see [`Scan::new_diagonal`]): the
-/// same line loop as [`apply_axis`], with each line's run clipped to the
-/// map by [`Scan::clip`]. A copy, not a shared generic loop: with one loop
-/// for both (a `const` parameter for the clip) the x86 rig cycle, which
-/// scans along the axes, took 45,821 instructions instead of 44,140.
-#[inline(never)]
-fn apply_diagonal<C: Cell>(
+/// [`apply_lattice`] for `lattice`: one copy for the diagonals and one for
+/// the `(2, 1)` directions, whose clips halve ([`Clip::at`]).
+#[inline(always)]
+fn apply_on_lattice<C: Cell>(
     pattern: &PatternRef<'_>,
     grid: &mut GridViewMut<'_, C>,
     sensor: &Pose,
     rotation: (f32, f32),
     reading: Reading,
+    lattice: Lattice,
+) -> Update {
+    if lattice.norm > 2.0 {
+        apply_lattice::<C, true>(pattern, grid, sensor, rotation, reading, lattice)
+    } else {
+        apply_lattice::<C, false>(pattern, grid, sensor, rotation, reading, lattice)
+    }
+}
+
+/// [`apply_rotated`] along a lattice direction (see [`Scan::new_lattice`]):
+/// the same line loop as [`apply_axis`], with each line's run clipped to
+/// the map by [`Scan::clip_at`]. A copy, not a shared generic loop: with one
+/// loop for both (a `const` parameter for the clip) the x86 rig cycle,
+/// which scans along the axes, took 45,821 instructions instead of 44,140.
+#[inline(never)]
+fn apply_lattice<C: Cell, const KNIGHT: bool>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+    lattice: Lattice,
 ) -> Update {
     let (mut update, bands) = start(pattern, reading);
     let Some(bands) = bands else {
@@ -1488,21 +1695,18 @@ fn apply_diagonal<C: Cell>(
     };
     let layout = *grid.layout();
     let clamp = layout.clamp;
-    let (scan, first, last) = Scan::new_diagonal(pattern, &layout, sensor, rotation, &bands);
-    let run_len = scan.run.len;
+    let (scan, first, last) =
+        Scan::new_lattice(pattern, &layout, sensor, rotation, &bands, lattice);
     let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
-    let (s, p, q) = scan.clip;
     let cells = grid.cells_mut();
 
     for line in first..=last {
         let Some((lo, hi)) = scan.run_range(line) else {
             continue;
         };
-        // `line` is within `slack` cells of the map: no overflow.
-        let (a, b) = (
-            lo.max((s * line + p).max(0)),
-            hi.min((s * line + q).min(run_len - 1)),
-        );
+        // `line` is within `3·slack` lines of the map: no overflow.
+        let (ca, cb) = scan.clip_at::<KNIGHT>(line);
+        let (a, b) = (lo.max(ca), hi.min(cb));
         if lo < a || hi > b {
             let on_map = if a <= b { b - a + 1 } else { 0 };
             update.off_map += (hi - lo + 1 - on_map) as usize;
@@ -1510,9 +1714,11 @@ fn apply_diagonal<C: Cell>(
         if a > b {
             continue;
         }
-        // a and b are non-negative, and so is the cell's index (the line
-        // may be negative: its row offset wraps).
-        let row = (line as usize).wrapping_mul(line_stride as usize);
+        // Cells a..=b of the line are on the map, so their indices are in
+        // the buffer (the line and the row offset may be negative: they
+        // wrap).
+        let row =
+            (scan.row0 as usize).wrapping_add((line as usize).wrapping_mul(line_stride as usize));
         let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
         let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
         let Some(span) = cells.get_mut(begin..=end) else {
@@ -1674,7 +1880,7 @@ mod tests {
             FieldOfView::new(3.0, 1.0f32.to_radians(), 0.0).unwrap(),
             FieldOfView::new(1.0, core::f32::consts::PI, 0.0).unwrap(),
         ];
-        let (mut parallel, mut diagonal) = (0, 0);
+        let (mut parallel, mut lattice) = (0, 0);
         for fov in fovs {
             for (cs, k) in [(0.1f32, 1u32), (0.05, 2), (0.07, 3)] {
                 let p: Pattern<8000> = Pattern::new(&fov, cs, k).unwrap();
@@ -1702,7 +1908,7 @@ mod tests {
                         let up = apply(&pr, &mut grid, &sensor, reading);
                         let (scan, _, _) = Scan::as_applied(&pr, grid.layout(), &sensor, reading);
                         parallel += scan.counts.whole;
-                        diagonal += usize::from(scan.clip.0 != 0);
+                        lattice += usize::from(scan.lattice.is_some());
                         let mut want = 0;
                         for iy in 0..40i32 {
                             for ix in 0..48i32 {
@@ -1725,9 +1931,9 @@ mod tests {
         }
         // The headings along the half-angle did give half-planes parallel
         // to the runs (so the line narrowing was checked above), and on a
-        // host some scans ran along the diagonals.
+        // host some scans ran along lattice directions.
         assert!(parallel > 0, "no half-plane parallel to the runs");
-        assert_eq!(diagonal > 0, DIAGONAL_RUNS, "{diagonal} diagonal scans");
+        assert_eq!(lattice > 0, LATTICE_RUNS, "{lattice} lattice scans");
     }
 
     /// Each side of the run bounds needs at most its three slots, over
@@ -1787,70 +1993,152 @@ mod tests {
         assert!(parallel > 0, "no half-plane parallel to the runs");
     }
 
-    /// The diagonal scan's cuts fit the sorted bounds' slots too, and both
+    /// A lattice scan's cuts fit the sorted bounds' slots too, and both
     /// kinds of bounds give the same runs from them (soft-float hosts scan
-    /// along the diagonals with the in-order bounds, x86 with the sorted
-    /// ones), over the headings that take the diagonal, both diagonals and
-    /// cones from 0.02° to 180°.
+    /// along lattice directions with the in-order bounds, x86 with the
+    /// sorted ones), over headings within 22.5° of each direction of each
+    /// lattice (more than [`lattice_scan`] takes) and cones from 0.02° to
+    /// 180°.
     #[test]
-    fn diagonal_cuts_fit_both_kinds_of_bounds() {
-        use core::f32::consts::{FRAC_1_SQRT_2, PI};
+    fn lattice_cuts_fit_both_kinds_of_bounds() {
         let (cs, t, radius) = (0.1f32, 0.1f32, 2.2f32);
         let mut parallel = 0;
-        for deg in [
-            0.02f32, 1.0, 20.0, 59.9, 60.0, 60.1, 90.0, 120.0, 179.9, 180.0,
-        ] {
-            let half = 0.5 * deg.to_radians();
-            let (hs, hc) = sincos(half);
-            for k in 0..=200 {
-                // Headings within 22.5° of each of the four diagonal
-                // directions, their ends and the half-angle among them.
-                let quarter = (k % 4) as f32 * 0.5 * PI;
-                let theta = quarter
-                    + PI / 4.0
-                    + match k / 4 {
-                        0 => 0.0,
-                        1 => half,
-                        2 => -half,
-                        3 => PI / 8.0,
-                        4 => -PI / 8.0,
-                        j => (j as f32 / 50.0 - 0.5) * PI / 4.0,
+        for lattice in LATTICES {
+            let towards = libm::atan2f(lattice.d.1 as f32, lattice.d.0 as f32);
+            let r = (lattice.d.0 as f32 * cs, lattice.d.1 as f32 * cs);
+            let e = (lattice.e.0 as f32 * cs, lattice.e.1 as f32 * cs);
+            for deg in [
+                0.02f32, 1.0, 20.0, 59.9, 60.0, 60.1, 90.0, 120.0, 179.9, 180.0,
+            ] {
+                let half = 0.5 * deg.to_radians();
+                let (hs, hc) = sincos(half);
+                for k in 0..=200 {
+                    // Both ways along the direction, the half-angle off it
+                    // either side, and headings up to 22.5° off it.
+                    let theta = towards
+                        + (k % 2) as f32 * core::f32::consts::PI
+                        + match k / 2 {
+                            0 => 0.0,
+                            1 => half,
+                            2 => -half,
+                            3 => core::f32::consts::PI / 8.0,
+                            4 => -core::f32::consts::PI / 8.0,
+                            j => (j as f32 / 50.0 - 1.0) * core::f32::consts::PI / 8.0,
+                        };
+                    let rot = sincos(theta);
+                    let planes = bounds((hs, hc), 1.0, t, radius, rot);
+                    let p0 = (-1.237f32, 0.581f32);
+                    let cuts = [0, 1, 2, 3].map(|i| cut_lattice(&planes[i], p0, r, e));
+                    let mut counts = CutCounts::default();
+                    let mut sorted_lines = (-60, 60);
+                    let sorted = Sorted::from_cuts(&cuts, &mut sorted_lines, &mut counts);
+                    assert_eq!(counts.dropped, 0, "{lattice:?} {deg}° at {theta}");
+                    parallel += counts.whole;
+                    let in_order = InOrder::from_cuts(&cuts, &mut (-60, 60), &mut counts);
+                    let runs = |range: Option<(f32, f32)>| {
+                        let (lo, hi) = range?;
+                        let (first, last) = (ceil_index(lo, -80, 125), floor_index(hi, -81, 124));
+                        (first <= last).then_some((first, last))
                     };
-                let (sin, cos) = sincos(theta);
-                let up = sin * cos > 0.0;
-                let h = FRAC_1_SQRT_2;
-                let rot = if up {
-                    ((sin - cos) * h, (cos + sin) * h)
-                } else {
-                    ((-sin - cos) * h, (sin - cos) * h)
-                };
-                let planes = bounds((hs, hc), 1.0, t, radius, rot);
-                let p0 = (-1.237f32, 0.581f32);
-                let cuts = [0, 1, 2, 3].map(|i| cut_diagonal(&planes[i], p0, up, cs, 1.0 / cs));
-                let mut counts = CutCounts::default();
-                let mut sorted_lines = (-60, 60);
-                let sorted = Sorted::from_cuts(&cuts, &mut sorted_lines, &mut counts);
-                assert_eq!(counts.dropped, 0, "{deg}° at {theta}");
-                parallel += counts.whole;
-                let in_order = InOrder::from_cuts(&cuts, &mut (-60, 60), &mut counts);
-                let runs = |range: Option<(f32, f32)>| {
-                    let (lo, hi) = range?;
-                    let (first, last) = (ceil_index(lo, -80, 125), floor_index(hi, -81, 124));
-                    (first <= last).then_some((first, last))
-                };
-                for line in -60..=60 {
-                    let lf = line as f32;
-                    let kept = (sorted_lines.0..=sorted_lines.1).contains(&line);
-                    assert_eq!(
-                        runs(sorted.range(lf).filter(|_| kept)),
-                        runs(in_order.range(lf)),
-                        "{deg}° at {theta}, line {line}"
-                    );
+                    for line in -60..=60 {
+                        let lf = line as f32;
+                        let kept = (sorted_lines.0..=sorted_lines.1).contains(&line);
+                        assert_eq!(
+                            runs(sorted.range(lf).filter(|_| kept)),
+                            runs(in_order.range(lf)),
+                            "{lattice:?} {deg}° at {theta}, line {line}"
+                        );
+                    }
                 }
             }
         }
-        // A cone edge along a diagonal gave a half-plane parallel to the runs.
+        // A cone edge along a lattice direction gave a half-plane parallel
+        // to the runs.
         assert!(parallel > 0, "no half-plane parallel to the runs");
+    }
+
+    /// The clip of a lattice scan's lines to the map gives exactly the runs
+    /// whose cells lie on it, and the lines from `l_min` to `l_max` are those
+    /// that cross it, for each lattice on maps from 3 × 3 cells up.
+    #[test]
+    fn lattice_clips_are_the_map() {
+        extern crate std;
+        use crate::{Clamp, FieldOfView, Geometry, Pattern};
+        let fov = FieldOfView::new(3.0, 1.0f32.to_radians(), 0.0).unwrap();
+        let p: Pattern<4000> = Pattern::new(&fov, 0.1, 1).unwrap();
+        let pr = p.as_ref();
+        for (w, h) in [(3usize, 3usize), (7, 5), (4, 9), (12, 12)] {
+            let mut cells = [0.5f32; 144];
+            let geo = Geometry::new(0.1, 0.0, 0.0).unwrap();
+            let grid =
+                GridViewMut::from_slice(&mut cells[..w * h], w, h, geo, Clamp::PAPER).unwrap();
+            let sensor = Pose::new(0.11, 0.12, 0.3);
+            let bands = Bands::new(Reading::NoEcho, 0.1).unwrap();
+            for (k, lattice) in LATTICES.iter().enumerate() {
+                let (scan, _, _) =
+                    Scan::new_lattice(&pr, grid.layout(), &sensor, sincos(0.3), &bands, *lattice);
+                assert_eq!(scan.lattice, Some(k as u8));
+                let base = lattice.base(scan.run.len);
+                let (mut lines, mut cells_seen) = ((i32::MAX, i32::MIN), 0);
+                for line in -40..40 {
+                    let on: std::vec::Vec<i32> = (-40..40)
+                        .filter(|&r| {
+                            let (ix, iy) = (
+                                base.0 + r * lattice.d.0 + line * lattice.e.0,
+                                base.1 + r * lattice.d.1 + line * lattice.e.1,
+                            );
+                            (0..w as i32).contains(&ix) && (0..h as i32).contains(&iy)
+                        })
+                        .collect();
+                    let (a, b) = scan.on_map(line);
+                    match (on.first(), on.last()) {
+                        (Some(&first), Some(&last)) => {
+                            assert_eq!((a, b), (first, last), "{lattice:?} {w}x{h} line {line}");
+                            assert_eq!(on.len() as i32, last - first + 1);
+                            lines = (lines.0.min(line), lines.1.max(line));
+                            cells_seen += on.len();
+                        }
+                        _ => assert!(a > b, "{lattice:?} {w}x{h} line {line}: {a}..={b}"),
+                    }
+                }
+                assert_eq!(cells_seen, w * h, "{lattice:?} {w}x{h}");
+                assert_eq!(lines, scan.map_lines, "{lattice:?} {w}x{h}");
+            }
+        }
+    }
+
+    /// Each lattice spans the grid one to one, its run index counts the
+    /// cells of one axis from 0 (see [`Scan::new_lattice`]), and
+    /// [`Lattice::line_run`] inverts `base + run·d + line·e`.
+    #[test]
+    fn lattices_span_the_grid() {
+        for lattice in LATTICES {
+            assert_eq!(lattice.det().abs(), 1, "{lattice:?}");
+            let (d, e) = (lattice.d, lattice.e);
+            let norm = libm::sqrtf((d.0 * d.0 + d.1 * d.1) as f32);
+            assert!((norm - lattice.norm).abs() < 1e-6, "{lattice:?}");
+            // The run index counts x or y, as `Scan::new_lattice` assumes.
+            assert!(e == (0, 1) || e == (1, 0), "{lattice:?}");
+            if e.1 == 0 {
+                assert!(-lattice.det() * e.0 > 0, "{lattice:?}");
+            }
+            let base = (5, 0);
+            for iy in -4..9 {
+                for ix in -4..9 {
+                    let (line, run) = lattice.line_run((ix, iy), base);
+                    assert_eq!(
+                        (
+                            base.0 + run * d.0 + line * e.0,
+                            base.1 + run * d.1 + line * e.1
+                        ),
+                        (ix, iy),
+                        "{lattice:?}"
+                    );
+                    let centre = lattice.line_of((ix as f32, iy as f32), base);
+                    assert_eq!(centre, line as f32, "{lattice:?}");
+                }
+            }
+        }
     }
 
     /// The cells a scan visits (its runs clipped to the map), counted as
@@ -1923,6 +2211,74 @@ mod tests {
         }
     }
 
+    /// A thin beam between an axis and a diagonal is scanned along the
+    /// lattice direction nearer it, in at least [`LATTICE_MIN_SAVING`]
+    /// lines fewer than along the axis, on the map of the thin-beam
+    /// benchmarks, and one nearer the axis than `atan ⅓` along the axis
+    /// (run with `--nocapture` for the counts).
+    #[test]
+    fn lattice_scans_cross_fewer_lines() {
+        extern crate std;
+        use crate::{Clamp, FieldOfView, Geometry, Pattern};
+        let fov = FieldOfView::new(10.0, 1f32.to_radians(), 0.05).unwrap();
+        for cs in [0.1f32, 0.05] {
+            let p: std::boxed::Box<Pattern<40_000>> =
+                std::boxed::Box::new(Pattern::new(&fov, cs, 1).unwrap());
+            let pr = Pattern::as_ref(&p);
+            let geo = Geometry::new(cs, 0.0, 0.0).unwrap();
+            let mut cells = std::vec![0.5f32; 512 * 512];
+            let grid = GridViewMut::from_slice(&mut cells, 512, 512, geo, Clamp::PAPER).unwrap();
+            let bands = Bands::new(Reading::NoEcho, cs).unwrap();
+            // Lines with a run on the map.
+            let lines = |(scan, first, last): (Scan<'_>, i32, i32)| {
+                (first..=last)
+                    .filter(|&l| {
+                        scan.run_range(l).is_some_and(|(lo, hi)| {
+                            let (a, b) = scan.on_map(l);
+                            lo.max(a) <= hi.min(b)
+                        })
+                    })
+                    .count()
+            };
+            // 15° is nearer the axis than `atan ⅓`: scanned along the axis.
+            for deg in [15.0f32, 22.0, 26.6, 30.0, 37.5, 45.0, 60.0, 120.0, 150.0] {
+                let expected = LATTICE_RUNS && deg != 15.0;
+                // As the benchmarks place the beam (one from the map's
+                // corner, headings into the map).
+                let at = if deg > 90.0 {
+                    512.0 * cs - 0.12 - 2.0 * cs
+                } else {
+                    0.12 + 2.0 * cs
+                };
+                let sensor = Pose::new(at + 0.013, 0.12 + 2.0 * cs + 0.007, deg.to_radians());
+                let rot = sincos(sensor.theta);
+                let axis = lines(Scan::new(&pr, grid.layout(), &sensor, rot, &bands));
+                let lattice = use_lattice(&pr, grid.layout(), rot, Reading::NoEcho);
+                let (along, kind) = match lattice {
+                    Some(l) => (
+                        lines(Scan::new_lattice(
+                            &pr,
+                            grid.layout(),
+                            &sensor,
+                            rot,
+                            &bands,
+                            l,
+                        )),
+                        l.d,
+                    ),
+                    None => (axis, (1, 0)),
+                };
+                std::println!(
+                    "{cs} m cells, {deg}°: {axis} lines along the axis, {along} along {kind:?}"
+                );
+                assert_eq!(lattice.is_some(), expected, "{cs} {deg}°");
+                if expected {
+                    assert!(along + 8 <= axis, "{cs} {deg}°: {along} against {axis}");
+                }
+            }
+        }
+    }
+
     /// The two ways of the run loop's `Dc²` ([`DIRECT_D2`]) give the same
     /// integers: the first and second differences stay exactly `u² + v²`
     /// along runs of coordinates up to the table's fixed-point limit.
@@ -1957,14 +2313,14 @@ mod tests {
         }
     }
 
-    /// A scan along a diagonal changes the same cells to the same bits,
-    /// and counts the same cells changed and off the map, as the scan
-    /// along the axis: for thin and wide cones, at headings all round
-    /// (each scanned both ways, whatever `apply` would choose), cell
-    /// sizes with oversampling, echo, free-to and no-echo readings, and
-    /// sensors near the map's edges and corners.
+    /// A scan along each lattice direction changes the same cells to the
+    /// same bits, and counts the same cells changed and off the map, as the
+    /// scan along the axis: for thin and wide cones, at headings all round
+    /// (each scanned every way, whatever `apply` would choose), cell sizes
+    /// with oversampling, echo, free-to and no-echo readings, and sensors
+    /// near the map's edges and corners.
     #[test]
-    fn diagonal_scans_change_what_axis_scans_change() {
+    fn lattice_scans_change_what_axis_scans_change() {
         extern crate std;
         use crate::{Clamp, FieldOfView, Geometry, Pattern};
         let fovs = [
@@ -1994,33 +2350,50 @@ mod tests {
                         Reading::Echo(0.6 * fov.max_range()),
                         Reading::FreeTo(0.4 * fov.max_range()),
                     ] {
-                        let mut a = std::vec![0.5f32; w * h];
-                        let mut b = std::vec![0.5f32; w * h];
                         // Cells already known, so that Eq. 5 is not an identity.
-                        for (i, (x, y)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
-                            let v = 0.05 + 0.9 * ((i * 37 % 101) as f32 / 101.0);
-                            (*x, *y) = (v, v);
-                        }
+                        let known = || {
+                            (0..w * h)
+                                .map(|i| 0.05 + 0.9 * ((i * 37 % 101) as f32 / 101.0))
+                                .collect::<std::vec::Vec<f32>>()
+                        };
+                        let mut a = known();
                         let mut ga =
                             GridViewMut::from_slice(&mut a, w, h, geo, Clamp::PAPER).unwrap();
-                        let mut gb =
-                            GridViewMut::from_slice(&mut b, w, h, geo, Clamp::PAPER).unwrap();
                         let ua = apply_axis(&pr, &mut ga, &sensor, rotation, reading);
-                        let ub = apply_diagonal(&pr, &mut gb, &sensor, rotation, reading);
-                        let case = std::format!("{fov:?} cs={cs} K={k} {sensor:?} {reading:?}");
-                        assert_eq!((ua.updated, ua.outcome), (ub.updated, ub.outcome), "{case}");
-                        let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
-                        assert!(same, "{case}");
-                        // The off-map count is the region's. Up to 60° the
-                        // cuts close the region, whose edges the two scans
-                        // round differently (a cell of the edge may be in one
-                        // region and not the other): a few apart. A wider
-                        // cone's region is closed across the runs by the
-                        // range of lines, which lies across different axes
-                        // in the two scans, so the regions, and the off-map
-                        // cells they take in beyond the cone, differ.
-                        if fov.angle() <= 60f32.to_radians() {
-                            worst = worst.max(ua.off_map.abs_diff(ub.off_map));
+                        for lattice in LATTICES {
+                            let mut b = known();
+                            let mut gb =
+                                GridViewMut::from_slice(&mut b, w, h, geo, Clamp::PAPER).unwrap();
+                            let ub =
+                                apply_on_lattice(&pr, &mut gb, &sensor, rotation, reading, lattice);
+                            let case = std::format!(
+                                "{lattice:?} {fov:?} cs={cs} K={k} {sensor:?} {reading:?}"
+                            );
+                            assert_eq!(
+                                (ua.updated, ua.outcome),
+                                (ub.updated, ub.outcome),
+                                "{case}"
+                            );
+                            let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
+                            assert!(same, "{case}");
+                            // The off-map count is the region's. Up to 60° the
+                            // cuts close the region, whose edges the two scans
+                            // round differently (a cell of the edge may be in
+                            // one region and not the other): a few apart. A
+                            // wider cone's region is closed across the runs by
+                            // the range of lines, which lies across different
+                            // axes in the two scans, so the regions, and the
+                            // off-map cells they take in beyond the cone,
+                            // differ.
+                            // Compared for the lattice `lattice_scan` weighs at
+                            // this heading, whose runs go within 22.5° of the
+                            // cone's axis as the axis scan's do within 45°: the
+                            // far end of the region is the tangent in both.
+                            // (Across the cone, the lines' range closes it,
+                            // short of the tangent.)
+                            if fov.angle() <= 60f32.to_radians() && candidate(rotation) == lattice {
+                                worst = worst.max(ua.off_map.abs_diff(ub.off_map));
+                            }
                         }
                         compared += 1;
                         off += usize::from(ua.off_map > 0);
@@ -2039,6 +2412,8 @@ mod tests {
     #[test]
     fn scan_state_is_small() {
         let size = size_of::<Scan<'static>>();
+        extern crate std;
+        std::println!("Scan: {size} bytes");
         assert!(size < 256, "{size}");
     }
 
