@@ -202,7 +202,7 @@ enum Side {
 /// A value linear in the line number, `c0 + line·c1`: a run bound in run
 /// cells (one multiply-add per line instead of cutting the run in metres
 /// and converting).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Lin {
     c0: f32,
     c1: f32,
@@ -1658,7 +1658,9 @@ fn apply_axis<C: Cell>(
 }
 
 /// [`apply_lattice`] for `lattice`: one copy for the diagonals and one for
-/// the `(2, 1)` directions, whose clips halve ([`Clip::at`]).
+/// the `(2, 1)` directions, whose clips halve ([`Clip::at`]). With one copy
+/// and the shift read from the clip, x86 `beam10_45` took 15,663
+/// instructions instead of 15,359 and `beam10_30` 17,614 instead of 17,327.
 #[inline(always)]
 fn apply_on_lattice<C: Cell>(
     pattern: &PatternRef<'_>,
@@ -1936,11 +1938,44 @@ mod tests {
         assert_eq!(lattice > 0, LATTICE_RUNS, "{lattice} lattice scans");
     }
 
+    /// Both kinds of run bounds from the same cuts: no bound dropped from
+    /// the sorted bounds' slots, and the same runs on each of the lines
+    /// `-n..=n` once rounded as [`Scan::run_range`] rounds them (the
+    /// lines the sorted bounds narrow away count as no run); returns how
+    /// many half-planes were parallel to the runs.
+    fn bounds_agree(cuts: &[(Side, Lin); 4], n: i32, case: &str) -> usize {
+        let mut counts = CutCounts::default();
+        let mut sorted_lines = (-n, n);
+        let sorted = Sorted::from_cuts(cuts, &mut sorted_lines, &mut counts);
+        assert_eq!(counts.dropped, 0, "{case}");
+        let in_order = InOrder::from_cuts(cuts, &mut (-n, n), &mut counts);
+        let slack = 4 * n / 3;
+        let runs = |range: Option<(f32, f32)>| {
+            let (lo, hi) = range?;
+            let (first, last) = (
+                ceil_index(lo, -slack, 2 * n + 5),
+                floor_index(hi, -slack - 1, 2 * n + 4),
+            );
+            (first <= last).then_some((first, last))
+        };
+        for line in -n..=n {
+            let lf = line as f32;
+            let kept = (sorted_lines.0..=sorted_lines.1).contains(&line);
+            assert_eq!(
+                runs(sorted.range(lf).filter(|_| kept)),
+                runs(in_order.range(lf)),
+                "{case}, line {line}"
+            );
+        }
+        counts.whole
+    }
+
     /// Each side of the run bounds needs at most its three slots, over
     /// headings (exact quarter and eighth turns and the half-angle among
     /// them) and cones from 0.02° to 180°, on both scan orientations.
     #[test]
     fn run_bounds_fit_their_slots() {
+        extern crate std;
         use core::f32::consts::{FRAC_PI_4, PI};
         let line0 = (0.35f32, 12.25, 0.1, 10.0);
         let mut parallel = 0;
@@ -1965,29 +2000,13 @@ mod tests {
                 let rot = if along_x { (sin, cos) } else { (cos, sin) };
                 let mirror = if along_x { 1.0 } else { -1.0 };
                 let planes = bounds((hs, hc), mirror, 0.075, 2.2, rot);
-                let mut lines = (-30, 30);
-                let mut counts = CutCounts::default();
-                Cuts::new(&planes, line0, &mut lines, &mut counts);
-                assert_eq!(counts.dropped, 0, "{deg}° at {theta}");
-                parallel += counts.whole;
-                // Both kinds of run bounds give the same runs.
-                let mut sorted_lines = (-30, 30);
-                let sorted = Sorted::new(&planes, line0, &mut sorted_lines, &mut counts);
-                let in_order = InOrder::new(&planes, line0, &mut (-30, 30), &mut counts);
-                let runs = |range: Option<(f32, f32)>| {
-                    let (lo, hi) = range?;
-                    let (first, last) = (ceil_index(lo, -40, 65), floor_index(hi, -41, 64));
-                    (first <= last).then_some((first, last))
-                };
-                for line in -30..=30 {
-                    let lf = line as f32;
-                    let kept = (sorted_lines.0..=sorted_lines.1).contains(&line);
-                    assert_eq!(
-                        runs(sorted.range(lf).filter(|_| kept)),
-                        runs(in_order.range(lf)),
-                        "{deg}° at {theta}, line {line}"
-                    );
-                }
+                let case = std::format!("{deg}° at {theta}");
+                let cuts = all_cuts(&planes, line0);
+                // The in-order bounds are the cuts as they come.
+                let in_order =
+                    InOrder::new(&planes, line0, &mut (-30, 30), &mut Default::default());
+                assert_eq!(in_order.cuts, cuts, "{case}");
+                parallel += bounds_agree(&cuts, 30, &case);
             }
         }
         assert!(parallel > 0, "no half-plane parallel to the runs");
@@ -2001,6 +2020,7 @@ mod tests {
     /// 180°.
     #[test]
     fn lattice_cuts_fit_both_kinds_of_bounds() {
+        extern crate std;
         let (cs, t, radius) = (0.1f32, 0.1f32, 2.2f32);
         let mut parallel = 0;
         for lattice in LATTICES {
@@ -2029,26 +2049,8 @@ mod tests {
                     let planes = bounds((hs, hc), 1.0, t, radius, rot);
                     let p0 = (-1.237f32, 0.581f32);
                     let cuts = [0, 1, 2, 3].map(|i| cut_lattice(&planes[i], p0, r, e));
-                    let mut counts = CutCounts::default();
-                    let mut sorted_lines = (-60, 60);
-                    let sorted = Sorted::from_cuts(&cuts, &mut sorted_lines, &mut counts);
-                    assert_eq!(counts.dropped, 0, "{lattice:?} {deg}° at {theta}");
-                    parallel += counts.whole;
-                    let in_order = InOrder::from_cuts(&cuts, &mut (-60, 60), &mut counts);
-                    let runs = |range: Option<(f32, f32)>| {
-                        let (lo, hi) = range?;
-                        let (first, last) = (ceil_index(lo, -80, 125), floor_index(hi, -81, 124));
-                        (first <= last).then_some((first, last))
-                    };
-                    for line in -60..=60 {
-                        let lf = line as f32;
-                        let kept = (sorted_lines.0..=sorted_lines.1).contains(&line);
-                        assert_eq!(
-                            runs(sorted.range(lf).filter(|_| kept)),
-                            runs(in_order.range(lf)),
-                            "{lattice:?} {deg}° at {theta}, line {line}"
-                        );
-                    }
+                    let case = std::format!("{lattice:?} {deg}° at {theta}");
+                    parallel += bounds_agree(&cuts, 60, &case);
                 }
             }
         }
