@@ -663,9 +663,9 @@ const LATTICES: [Lattice; 6] = [
 /// fewer than the scan along the nearer axis: the cone's extent across the
 /// runs, over the lines' spacing (`Cs` along an axis, `Cs/√2` along a
 /// diagonal, `Cs/√5` along a `(2, 1)` direction). The cells visited are the
-/// same either way; each line costs its run's set-up. About 130
-/// instructions on x86, for the readings [`thin_enough_for_lattice`] lets
-/// through.
+/// same either way; each line costs its run's set-up. About 160
+/// instructions on x86 (callgrind, `beam10_45`), for the readings
+/// [`thin_enough_for_lattice`] lets through.
 #[inline(never)]
 fn lattice_scan(
     pattern: &PatternRef<'_>,
@@ -906,9 +906,10 @@ struct Scan<'p> {
     slack: i32,
     run: Axis,
     line: Axis,
-    /// Fixed-point `(u, v)` of the centre of cell `(0, 0)` (line 0, run
-    /// 0), carried back from the cell under the sensor in wrapping
-    /// arithmetic (it may lie far off the map).
+    /// Fixed-point `(u, v)` of the centre of the cell at line 0, run 0
+    /// (grid cell `(0, 0)`, or a lattice scan's base cell), carried back
+    /// from the cell under the sensor in wrapping arithmetic (it may lie
+    /// far off the map).
     origin: (i32, i32),
     /// `|run step|²` in fixed point: the second difference of `Dc²` along
     /// a run.
