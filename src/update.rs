@@ -13,8 +13,9 @@
 //! targets a thin cone between an axis and a diagonal is scanned along a
 //! lattice direction of the grid nearer its own, `(±1, 1)` or `(±2, 1)` and
 //! `(±1, 2)`, when it crosses fewer lines that way (see `Scan::new_lattice`:
-//! a 1°, 10 m beam at 45° is 6 lines instead of 148, and the same cells get
-//! the same bits); each run's
+//! at 10 cm a 1°, 10 m beam at 45° is 5 lines instead of 74, at 30° 20
+//! instead of 53, as the test `lattice_scans_cross_fewer_lines` prints,
+//! and the same cells get the same bits); each run's
 //! interval is cut by four half-planes, linear in the line number: the
 //! cone's two edges, each moved out by the dilation, and the tangents that
 //! close it within that circle (the line behind the sensor and the tangent
@@ -615,11 +616,63 @@ impl Lattice {
         Lattice { d, e, norm }
     }
 
-    /// `ĝ` (see [`Lattice::across`]).
+    /// Whether the runs step two cells along one axis (`(±2, 1)`,
+    /// `(±1, 2)`, `|d| = √5`; `√2` for a diagonal), so that the clip across
+    /// it halves ([`Clip::at`]). Tested on `|d|`: the same test on `d`'s
+    /// components took the x86 rig cycle, which never takes a lattice
+    /// scan, 2 instructions more (the code around the dispatch).
     #[inline(always)]
-    fn g(&self) -> (f32, f32) {
-        let k = self.det() as f32 / self.norm;
-        (-(self.d.1 as f32) * k, self.d.0 as f32 * k)
+    fn halves(&self) -> bool {
+        self.norm > 2.0
+    }
+
+    /// The line number's change per grid cell along x and y,
+    /// `det·(−d.1, d.0)`: line `l = cx·(ix − bx) + cy·(iy − by)` for base
+    /// cell `(bx, by)`.
+    #[inline(always)]
+    const fn line_steps(&self) -> (i32, i32) {
+        (-self.det() * self.d.1, self.det() * self.d.0)
+    }
+
+    /// The heading `(sin, cos)` in the frame whose y axis is the unit
+    /// vector `ĝ = det·(−d.1, d.0)/|d|`, across the runs in the direction in
+    /// which the line number grows (its x axis `ĝ` turned by −90°): the
+    /// frame in which the sector's y extent gives the range of lines.
+    #[inline(always)]
+    fn across(&self, (sin, cos): (f32, f32)) -> (f32, f32) {
+        let (cx, cy) = self.line_steps();
+        let k = 1.0 / self.norm;
+        let g = (cx as f32 * k, cy as f32 * k);
+        (cos * g.0 + sin * g.1, cos * g.1 - sin * g.0)
+    }
+
+    /// The line of the point `(px, py)` in continuous cell coordinates of
+    /// the grid (cell centres at integers), for base cell `base`.
+    #[inline(always)]
+    fn line_of(&self, (px, py): (f32, f32), base: (i32, i32)) -> f32 {
+        let (cx, cy) = self.line_steps();
+        cx as f32 * (px - base.0 as f32) + cy as f32 * (py - base.1 as f32)
+    }
+
+    /// The grid cell at `(line, run)`, `base + run·d + line·e` (the tests').
+    #[cfg(test)]
+    fn cell(&self, (line, run): (i32, i32), base: (i32, i32)) -> (i32, i32) {
+        (
+            base.0 + run * self.d.0 + line * self.e.0,
+            base.1 + run * self.d.1 + line * self.e.1,
+        )
+    }
+
+    /// The line and run of grid cell `(ix, iy)`, for base cell `base` (the
+    /// tests' inverse of [`Lattice::cell`]).
+    #[cfg(test)]
+    fn line_run(&self, (ix, iy): (i32, i32), base: (i32, i32)) -> (i32, i32) {
+        let (dx, dy) = (ix - base.0, iy - base.1);
+        let (cx, cy) = self.line_steps();
+        (
+            cx * dx + cy * dy,
+            self.det() * (self.e.1 * dx - self.e.0 * dy),
+        )
     }
 
     /// The base cell for runs `len` cells long on the map: `(len − 1, 0)`
@@ -962,38 +1015,6 @@ impl Region {
     }
 }
 
-impl Lattice {
-    /// The heading `(sin, cos)` in the frame whose y axis is the unit
-    /// vector `ĝ = det·(−d.1, d.0)/|d|`, across the runs in the direction in
-    /// which the line number grows (its x axis `ĝ` turned by −90°): the
-    /// frame in which the sector's y extent gives the range of lines.
-    #[inline(always)]
-    fn across(&self, (sin, cos): (f32, f32)) -> (f32, f32) {
-        let g = self.g();
-        (cos * g.0 + sin * g.1, cos * g.1 - sin * g.0)
-    }
-
-    /// The line of the point `(px, py)` in continuous cell coordinates of
-    /// the grid (cell centres at integers), for base cell `base`.
-    #[inline(always)]
-    fn line_of(&self, (px, py): (f32, f32), base: (i32, i32)) -> f32 {
-        let (dx, dy) = (px - base.0 as f32, py - base.1 as f32);
-        self.det() as f32 * (self.d.0 as f32 * dy - self.d.1 as f32 * dx)
-    }
-
-    /// The line and run of grid cell `(ix, iy)`, for base cell `base` (the
-    /// tests' inverse of `base + run·d + line·e`).
-    #[cfg(test)]
-    fn line_run(&self, (ix, iy): (i32, i32), base: (i32, i32)) -> (i32, i32) {
-        let (dx, dy) = (ix - base.0, iy - base.1);
-        let det = self.det();
-        (
-            det * (self.d.0 * dy - self.d.1 * dx),
-            det * (self.e.1 * dx - self.e.0 * dy),
-        )
-    }
-}
-
 /// The runs of a lattice scan's line that lie within one axis of the map
 /// (the one `e` steps along, see [`Scan::clip`]): cell `base + run·d +
 /// line·e` has coordinate `o + k·run + line` on it (`k = ±1` or `±2`),
@@ -1192,8 +1213,8 @@ impl<'p> Scan<'p> {
         // (e along y) or of y (e along x).
         let len = if e.0 == 0 { w } else { ht };
         let base = lattice.base(len);
-        let origin = step_by(back(anchor, &x, &y), base, (x.step, y.step));
         let steps = (x.step, y.step);
+        let origin = step_by(back(anchor, &x, &y), base, steps);
         let run = Axis {
             len,
             stride: d.1 * w + d.0,
@@ -1214,7 +1235,7 @@ impl<'p> Scan<'p> {
         let l_sensor = lattice.line_of(sensor_cell, base);
         // The lines that cross the map: the line is `cx·ix + cy·iy` less
         // the base cell's, extreme at the map's corners.
-        let (cx, cy) = (-lattice.det() * d.1, lattice.det() * d.0);
+        let (cx, cy) = lattice.line_steps();
         let at_base = cx * base.0 + cy * base.1;
         let (xw, yh) = (cx * (w - 1), cy * (ht - 1));
         let l_min = xw.min(0) + yh.min(0) - at_base;
@@ -1340,7 +1361,7 @@ impl<'p> Scan<'p> {
     #[cfg(test)]
     fn on_map(&self, line: i32) -> (i32, i32) {
         if let Some(i) = self.lattice {
-            if LATTICES.get(usize::from(i)).is_some_and(|l| l.norm > 2.0) {
+            if LATTICES.get(usize::from(i)).is_some_and(Lattice::halves) {
                 self.clip_at::<true>(line)
             } else {
                 self.clip_at::<false>(line)
@@ -1661,7 +1682,9 @@ fn apply_axis<C: Cell>(
 /// [`apply_lattice`] for `lattice`: one copy for the diagonals and one for
 /// the `(2, 1)` directions, whose clips halve ([`Clip::at`]). With one copy
 /// and the shift read from the clip, x86 `beam10_45` took 15,663
-/// instructions instead of 15,359 and `beam10_30` 17,614 instead of 17,327.
+/// instructions instead of 15,359 and `beam10_30` 17,614 instead of 17,327
+/// (measured before `Lattice::halves`, which took them to 15,357 and
+/// 17,324).
 #[inline(always)]
 fn apply_on_lattice<C: Cell>(
     pattern: &PatternRef<'_>,
@@ -1671,7 +1694,7 @@ fn apply_on_lattice<C: Cell>(
     reading: Reading,
     lattice: Lattice,
 ) -> Update {
-    if lattice.norm > 2.0 {
+    if lattice.halves() {
         apply_lattice::<C, true>(pattern, grid, sensor, rotation, reading, lattice)
     } else {
         apply_lattice::<C, false>(pattern, grid, sensor, rotation, reading, lattice)
@@ -2086,10 +2109,7 @@ mod tests {
                 for line in -40..40 {
                     let on: std::vec::Vec<i32> = (-40..40)
                         .filter(|&r| {
-                            let (ix, iy) = (
-                                base.0 + r * lattice.d.0 + line * lattice.e.0,
-                                base.1 + r * lattice.d.1 + line * lattice.e.1,
-                            );
+                            let (ix, iy) = lattice.cell((line, r), base);
                             (0..w as i32).contains(&ix) && (0..h as i32).contains(&iy)
                         })
                         .collect();
@@ -2120,6 +2140,11 @@ mod tests {
             let (d, e) = (lattice.d, lattice.e);
             let norm = libm::sqrtf((d.0 * d.0 + d.1 * d.1) as f32);
             assert!((norm - lattice.norm).abs() < 1e-6, "{lattice:?}");
+            assert_eq!(
+                lattice.halves(),
+                d.0.abs() == 2 || d.1.abs() == 2,
+                "{lattice:?}"
+            );
             // The run index counts x or y, as `Scan::new_lattice` assumes.
             assert!(e == (0, 1) || e == (1, 0), "{lattice:?}");
             if e.1 == 0 {
@@ -2129,14 +2154,7 @@ mod tests {
             for iy in -4..9 {
                 for ix in -4..9 {
                     let (line, run) = lattice.line_run((ix, iy), base);
-                    assert_eq!(
-                        (
-                            base.0 + run * d.0 + line * e.0,
-                            base.1 + run * d.1 + line * e.1
-                        ),
-                        (ix, iy),
-                        "{lattice:?}"
-                    );
+                    assert_eq!(lattice.cell((line, run), base), (ix, iy), "{lattice:?}");
                     let centre = lattice.line_of((ix as f32, iy as f32), base);
                     assert_eq!(centre, line as f32, "{lattice:?}");
                 }
