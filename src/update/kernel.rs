@@ -1,0 +1,308 @@
+//! The run kernel: the line loops of each kind of scan ([`apply_axis`],
+//! [`apply_on_lattice`]), the per-cell walk along a run (`Scan::walk`,
+//! `Scan::step`, `Scan::fuse_run`) and the cell fuse, Eq. 2, 3 and 5 on
+//! one cell ([`fuse_cell`], [`evidence`]). This is the hot loop: every
+//! instruction here is paid per visited cell.
+
+use super::*;
+
+impl Scan<'_> {
+    /// Eq. 2 and 3 for the cell at `(u, v)`: the reading's occupancy `q`
+    /// (0.5 where the reading says nothing), computed directly: the
+    /// reference of the tests.
+    #[cfg(test)]
+    pub(super) fn value(&self, (u, v): (i32, i32)) -> f32 {
+        self.bands.occupancy(u, v, &self.table)
+    }
+
+    /// The run loop's state at its first cell, at coordinates `start`.
+    #[inline(always)]
+    pub(super) fn walk(&self, start: (i32, i32)) -> Walk {
+        if DIRECT_D2 {
+            return Walk {
+                at: start,
+                d2: 0,
+                e: 0,
+            };
+        }
+        let (du, dv) = self.run.step;
+        let (u0, v0) = start;
+        Walk {
+            at: self.table.biased(start),
+            // Dc² of the cell and its forward difference Dc²(m+1) − Dc²(m).
+            d2: wide_mul(u0, u0) + wide_mul(v0, v0),
+            e: 2 * (wide_mul(u0, du) + wide_mul(v0, dv)) + self.step2,
+        }
+    }
+
+    /// The lattice entry `Occup0` and `Dc²` of the cell `w` is at, then
+    /// step `w` to the next cell of the run: the entry by two shifts and a
+    /// multiply-add (0.5 outside the table); `Dc²` from its first and
+    /// second differences (two `i64` adds, exactly the next cell's
+    /// `u² + v²`) or, with [`DIRECT_D2`], from the coordinates.
+    #[inline(always)]
+    pub(super) fn step(&self, w: &mut Walk) -> (f32, i64) {
+        let t = &self.table;
+        let (o0, d2) = if DIRECT_D2 {
+            let (u, v) = w.at;
+            (t.lookup(u, v), wide_mul(u, u) + wide_mul(v, v))
+        } else {
+            (t.lookup_biased(w.at.0, w.at.1), w.d2)
+        };
+        let (du, dv) = self.run.step;
+        w.at = (w.at.0.wrapping_add(du), w.at.1.wrapping_add(dv));
+        if !DIRECT_D2 {
+            w.d2 = w.d2.wrapping_add(w.e);
+            w.e = w.e.wrapping_add(2 * self.step2);
+        }
+        (o0, d2)
+    }
+
+    /// Fuse a run of cells, the first at coordinates `start`; returns how
+    /// many changed evidence. Per cell, [`Scan::step`], then [`fuse_cell`].
+    #[inline(always)]
+    pub(super) fn fuse_run<'c, C: Cell + 'c>(
+        &self,
+        cells: impl Iterator<Item = &'c mut C>,
+        start: (i32, i32),
+        clamp: &Clamp,
+    ) -> usize {
+        let t = &self.table;
+        let floors = (t.free_floor, t.occupied_floor);
+        let mut w = self.walk(start);
+        let mut updated = 0;
+        for cell in cells {
+            let (o0, d2) = self.step(&mut w);
+            if fuse_cell::<C, SKIP_BOUND_CELLS>(cell, o0, d2, &self.bands, floors, clamp) {
+                updated += 1;
+            }
+        }
+        updated
+    }
+}
+
+/// Eq. 2, 3 and 5 for one cell whose pattern entry is `o0` at `Dc² = d2`
+/// (fixed point), with the trust floors `(free, occupied)`; whether the
+/// reading carries evidence there.
+///
+/// A cell says nothing (`q = 0.5`) outside the cone (entry 0.5, tested
+/// first: a fifth to a third of the visited cells, which then skip the band
+/// test) or beyond the occupied band. The same as testing `q != 0.5` after
+/// the fact, since entries lie in `[0, 0.5]` and floors in `[0, 0.5)` (both
+/// checked where they are set): inside the cone `max(o0, floor) < 0.5`. For
+/// the same reason the band tells which bound Eq. 5 pushes a cell toward:
+/// the lower one in the free band (`q = max(o0, floor) < 0.5`), the upper
+/// one in the occupied band (`q = 1 − max(o0, floor) > 0.5`). So with
+/// `SKIP` (on a microcontroller, [`SKIP_BOUND_CELLS`]) a cell stored on
+/// that one bound is left as it is before `q` is formed: the cells
+/// `Cell::stays_on_bound` would skip, with one comparison of the stored
+/// cell instead of two and no test of `q` or trust floor. Both forms store the same bits (tested). Without
+/// `SKIP` the function is written as the host had it before: the one-sided
+/// form with the skip compiled out took 5 % more instructions on x86.
+#[inline(always)]
+pub(super) fn fuse_cell<C: Cell, const SKIP: bool>(
+    cell: &mut C,
+    o0: f32,
+    d2: i64,
+    bands: &FixedBands,
+    (free_floor, occupied_floor): (f32, f32),
+    clamp: &Clamp,
+) -> bool {
+    if !SKIP {
+        return match evidence(o0, d2, bands, (free_floor, occupied_floor)) {
+            Some(q) => {
+                fuse_evidence_unskipped(cell, q, clamp);
+                true
+            }
+            None => false,
+        };
+    }
+    if !carries_evidence(o0) {
+        return false;
+    }
+    let q = if d2 <= bands.free {
+        if cell.on_lower(clamp) {
+            return true;
+        }
+        max_nonnegative(o0, free_floor)
+    } else if d2 < bands.occupied {
+        if cell.on_upper(clamp) {
+            return true;
+        }
+        1.0 - max_nonnegative(o0, occupied_floor)
+    } else {
+        return false;
+    };
+    fuse_evidence_unskipped(cell, q, clamp);
+    true
+}
+
+/// Eq. 2 and 3 for a cell whose entry is `o0` at `Dc² = d2`: the
+/// reading's occupancy `q`, `None` where it says nothing (see
+/// [`fuse_cell`]).
+#[inline(always)]
+pub(super) fn evidence(
+    o0: f32,
+    d2: i64,
+    bands: &FixedBands,
+    (free_floor, occupied_floor): (f32, f32),
+) -> Option<f32> {
+    if !carries_evidence(o0) {
+        None
+    } else if d2 <= bands.free {
+        Some(max_nonnegative(o0, free_floor))
+    } else if d2 < bands.occupied {
+        Some(1.0 - max_nonnegative(o0, occupied_floor))
+    } else {
+        None
+    }
+}
+
+/// The run loop's state: the cell's table coordinates (biased, see
+/// `Table::biased`), its `Dc²` and the difference to the next cell's; with
+/// [`DIRECT_D2`], the cell's plain coordinates and no differences.
+pub(super) struct Walk {
+    pub(super) at: (i32, i32),
+    pub(super) d2: i64,
+    pub(super) e: i64,
+}
+
+/// [`apply_rotated`] with runs along the grid axis closer to the cone's.
+pub(super) fn apply_axis<C: Cell>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+) -> Update {
+    let (mut update, bands) = start(pattern, reading);
+    let Some(bands) = bands else {
+        return update;
+    };
+    let layout = *grid.layout();
+    let clamp = layout.clamp;
+    let (scan, first, last) = Scan::new(pattern, &layout, sensor, rotation, &bands);
+    let (run_len, line_len) = (scan.run.len, scan.line.len);
+    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    let cells = grid.cells_mut();
+
+    for line in first..=last {
+        let Some((lo, hi)) = scan.run_range(line) else {
+            continue;
+        };
+        let (a, b) = if line >= 0 && line < line_len {
+            (lo.max(0), hi.min(run_len - 1))
+        } else {
+            (hi + 1, hi)
+        };
+        // Off-map parts of the line: counted by their length, not walked.
+        // `lo..=hi` lies within `slack` cells of the map, so no sum
+        // overflows.
+        if lo < a || hi > b {
+            let on_map = if a <= b { b - a + 1 } else { 0 };
+            update.off_map += (hi - lo + 1 - on_map) as usize;
+        }
+        if a > b {
+            continue;
+        }
+        // On the map: line, a and b are non-negative.
+        let row = (line as usize).wrapping_mul(line_stride as usize);
+        let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
+        let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
+        let Some(span) = cells.get_mut(begin..=end) else {
+            continue;
+        };
+        let first_cell = scan.at(line, a);
+        // One loop for rows (stride 1) and columns (stride the width): a
+        // second copy for rows saves about 1 % of the instructions and costs
+        // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+        // compiler so, which removes step_by's panic on 0.
+        update.updated += scan.fuse_run(
+            span.iter_mut().step_by((run_stride as usize).max(1)),
+            first_cell,
+            &clamp,
+        );
+    }
+    update
+}
+
+/// [`apply_lattice`] for `lattice`: one copy for the diagonals and one for
+/// the `(2, 1)` directions, whose clips halve ([`Clip::at`]). With one copy
+/// and the shift read from the clip, x86 `beam10_45` took 15,663
+/// instructions instead of 15,359 and `beam10_30` 17,614 instead of 17,327
+/// (measured before `Lattice::halves`, which took them to 15,357 and
+/// 17,324).
+#[inline(always)]
+pub(super) fn apply_on_lattice<C: Cell>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+    lattice: Lattice,
+) -> Update {
+    if lattice.halves() {
+        apply_lattice::<C, true>(pattern, grid, sensor, rotation, reading, lattice)
+    } else {
+        apply_lattice::<C, false>(pattern, grid, sensor, rotation, reading, lattice)
+    }
+}
+
+/// [`apply_rotated`] along a lattice direction (see [`Scan::new_lattice`]):
+/// the same line loop as [`apply_axis`], with each line's run clipped to
+/// the map by [`Scan::clip_at`]. A copy, not a shared generic loop: with one
+/// loop for both (a `const` parameter for the clip) the x86 rig cycle,
+/// which scans along the axes, took 45,821 instructions instead of 44,140.
+#[inline(never)]
+pub(super) fn apply_lattice<C: Cell, const KNIGHT: bool>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+    lattice: Lattice,
+) -> Update {
+    let (mut update, bands) = start(pattern, reading);
+    let Some(bands) = bands else {
+        return update;
+    };
+    let layout = *grid.layout();
+    let clamp = layout.clamp;
+    let (scan, first, last) =
+        Scan::new_lattice(pattern, &layout, sensor, rotation, &bands, lattice);
+    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    let cells = grid.cells_mut();
+
+    for line in first..=last {
+        let Some((lo, hi)) = scan.run_range(line) else {
+            continue;
+        };
+        // `line` is within `3·slack` lines of the map: no overflow.
+        let (ca, cb) = scan.clip_at::<KNIGHT>(line);
+        let (a, b) = (lo.max(ca), hi.min(cb));
+        if lo < a || hi > b {
+            let on_map = if a <= b { b - a + 1 } else { 0 };
+            update.off_map += (hi - lo + 1 - on_map) as usize;
+        }
+        if a > b {
+            continue;
+        }
+        // Cells a..=b of the line are on the map, so their indices are in
+        // the buffer (the line and the row offset may be negative: they
+        // wrap).
+        let row =
+            (scan.row0 as usize).wrapping_add((line as usize).wrapping_mul(line_stride as usize));
+        let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
+        let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
+        let Some(span) = cells.get_mut(begin..=end) else {
+            continue;
+        };
+        let first_cell = scan.at(line, a);
+        update.updated += scan.fuse_run(
+            span.iter_mut().step_by((run_stride as usize).max(1)),
+            first_cell,
+            &clamp,
+        );
+    }
+    update
+}
