@@ -96,7 +96,11 @@ impl<C: Cell> GridViewMut<'_, C> {
         let clamp = layout.clamp;
         let theirs = *window.layout();
         let cells = self.cells_mut();
-        for (wy, src) in window.cells().chunks_exact(window.width()).enumerate() {
+        // A view's width is at least 1 (checked when it was made); the
+        // `max` leaves `chunks_exact` no zero-width panic path when the
+        // width is known only at run time (views over C memory).
+        let width = window.width().max(1);
+        for (wy, src) in window.cells().chunks_exact(width).enumerate() {
             let start = (offset_y + wy) * layout.width + offset_x;
             if let Some(dst) = cells.get_mut(start..start + src.len()) {
                 for (cell, &q) in dst.iter_mut().zip(src) {

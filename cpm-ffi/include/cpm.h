@@ -597,7 +597,7 @@ int32_t cpm_map_clear(cpm_map *map);
 //
 // # Safety
 // See `docs/FFI.md`.
-int32_t cpm_map_info(const cpm_map *map, cpm_map_info *info);
+int32_t cpm_map_get_info(const cpm_map *map, cpm_map_info *info);
 
 // The occupancy probability of cell (`ix`, `iy`), held in the map's
 // bounds, into `p`. O(1). Errors: `CPM_E_OFF_MAP`, the handle's and

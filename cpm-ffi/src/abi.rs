@@ -291,16 +291,34 @@ unsafe fn view<'a>(st: &MapState) -> Status<AnyRef<'a>> {
     let any = unsafe {
         match st.cell_type {
             CPM_CELL_F32 => AnyRef::F32(
-                GridView::from_slice(core::slice::from_raw_parts(st.cells.cast::<f32>(), st.len), w, h, g, c)
-                    .map_err(ops::err)?,
+                GridView::from_slice(
+                    core::slice::from_raw_parts(st.cells.cast::<f32>(), st.len),
+                    w,
+                    h,
+                    g,
+                    c,
+                )
+                .map_err(ops::err)?,
             ),
             CPM_CELL_P16 => AnyRef::P16(
-                GridView::from_slice(core::slice::from_raw_parts(st.cells.cast::<P16>(), st.len), w, h, g, c)
-                    .map_err(ops::err)?,
+                GridView::from_slice(
+                    core::slice::from_raw_parts(st.cells.cast::<P16>(), st.len),
+                    w,
+                    h,
+                    g,
+                    c,
+                )
+                .map_err(ops::err)?,
             ),
             _ => AnyRef::P8(
-                GridView::from_slice(core::slice::from_raw_parts(st.cells.cast::<P8>(), st.len), w, h, g, c)
-                    .map_err(ops::err)?,
+                GridView::from_slice(
+                    core::slice::from_raw_parts(st.cells.cast::<P8>(), st.len),
+                    w,
+                    h,
+                    g,
+                    c,
+                )
+                .map_err(ops::err)?,
             ),
         }
     };
@@ -320,21 +338,30 @@ unsafe fn view_mut<'a>(st: &MapState) -> Status<AnyMut<'a>> {
             CPM_CELL_F32 => AnyMut::F32(
                 GridViewMut::from_slice(
                     core::slice::from_raw_parts_mut(st.cells.cast::<f32>(), st.len),
-                    w, h, g, c,
+                    w,
+                    h,
+                    g,
+                    c,
                 )
                 .map_err(ops::err)?,
             ),
             CPM_CELL_P16 => AnyMut::P16(
                 GridViewMut::from_slice(
                     core::slice::from_raw_parts_mut(st.cells.cast::<P16>(), st.len),
-                    w, h, g, c,
+                    w,
+                    h,
+                    g,
+                    c,
                 )
                 .map_err(ops::err)?,
             ),
             _ => AnyMut::P8(
                 GridViewMut::from_slice(
                     core::slice::from_raw_parts_mut(st.cells.cast::<P8>(), st.len),
-                    w, h, g, c,
+                    w,
+                    h,
+                    g,
+                    c,
                 )
                 .map_err(ops::err)?,
             ),
@@ -482,7 +509,7 @@ pub unsafe extern "C" fn cpm_map_clear(map: *mut cpm_map) -> i32 {
 /// # Safety
 /// See `docs/FFI.md`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn cpm_map_info(map: *const cpm_map, info: *mut cpm_map_info) -> i32 {
+pub unsafe extern "C" fn cpm_map_get_info(map: *const cpm_map, info: *mut cpm_map_info) -> i32 {
     // SAFETY: pointers under the contract; checked by the helpers.
     code(unsafe {
         (|| {
@@ -834,8 +861,8 @@ pub unsafe extern "C" fn cpm_pattern_build(
 ///
 /// Cost: one pass over the values.
 ///
-/// Errors: as `cpm_pattern_build`, `CPM_E_INVALID_DIMENSIONS` for a wrong
-/// `count`, `CPM_E_NON_FINITE` / `CPM_E_INVALID_PROBABILITY` for a value.
+/// Errors: as `cpm_pattern_build` (`CPM_E_CAPACITY_TOO_SMALL` for a `count`
+/// below the capacity), `CPM_E_INVALID_DIMENSIONS` for one above it, `CPM_E_NON_FINITE` / `CPM_E_INVALID_PROBABILITY` for a value.
 ///
 /// # Safety
 /// See `docs/FFI.md`.

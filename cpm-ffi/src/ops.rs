@@ -6,13 +6,13 @@ use cpm::exchange::Change;
 use cpm::link::{LeaderLink, Phase, RobotEvent, RobotLink, Timing};
 use cpm::wire::{self, Ack, Expect, Packet, Resync, UpdateHeader};
 use cpm::{
-    BelowMinRange, Clamp, Error, FieldOfView, Geometry, GridView, GridViewMut, NoEcho, Outcome,
-    P8, P16, PatternSlice, PatternSpec, Rig,
+    BelowMinRange, Clamp, Error, FieldOfView, Geometry, GridView, GridViewMut, NoEcho, Outcome, P8,
+    P16, PatternSlice, PatternSpec, Rig,
 };
 
 use crate::status::*;
-use core::mem::align_of;
 use crate::types::*;
+use core::mem::align_of;
 
 /// A status: `Ok` or a negative code.
 pub(crate) type Status<T = ()> = Result<T, i32>;
