@@ -174,6 +174,9 @@ pub(crate) fn check_probability(p: f32) -> Result<(), Error> {
 /// assert_eq!(c.fuse(0.5, 1.0), c.upper());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "crate::serialize::ClampRaw"))]
 pub struct Clamp {
     lower: f32,
     upper: f32,

@@ -10,6 +10,8 @@ use core::fmt;
 ///
 /// Size: 12 bytes (two `usize` payloads on 32-bit targets).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum Error {
     /// A number that must be finite was NaN or infinite (a reading, a pose, a

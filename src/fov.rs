@@ -14,6 +14,8 @@ pub const MAX_RANGE: f32 = 1000.0;
 /// than about 0.5 m are unreliable; a short IR sensor or a laser has a dead zone
 /// of its own. The default is [`BelowMinRange::Ignore`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum BelowMinRange {
     /// Drop the reading: the map is not changed and the update reports
     /// [`crate::Outcome::BelowMinRange`]. Safe for mapping: an unreliable
@@ -41,6 +43,8 @@ pub enum BelowMinRange {
 /// [`Measurement::from_rep117`]: crate::Measurement::from_rep117
 /// [`Measurement::NoReturn`]: crate::Measurement::NoReturn
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum NoEcho {
     /// The whole cone is free (the paper's Eq. 2, `S = r`).
     #[default]
@@ -67,6 +71,12 @@ pub enum NoEcho {
 /// assert!(FieldOfView::new(-1.0, 0.3, 0.0).is_err());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(try_from = "crate::serialize::FieldOfViewRaw")
+)]
 pub struct FieldOfView {
     max_range: f32,
     angle: f32,

@@ -63,6 +63,9 @@ pub const MAX_DIMENSION: usize = 1 << 24;
 /// assert!(Geometry::new(0.1, 5e5, 4.2e6).is_err()); // f32 cannot place cells there
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "crate::serialize::GeometryRaw"))]
 pub struct Geometry {
     cell_size: f32,
     origin_x: f32,
@@ -126,6 +129,8 @@ impl Geometry {
 
 /// Counts of cells by class, for thresholds given to [`GridView::counts`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Counts {
     /// Cells with `p >= occupied_at`.
     pub occupied: usize,

@@ -123,6 +123,8 @@ pub mod quality;
 pub mod rig;
 pub mod ros;
 pub mod scan;
+#[cfg(feature = "serde")]
+mod serialize;
 pub mod update;
 pub mod wire;
 

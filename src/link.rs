@@ -208,6 +208,7 @@ pub fn robot_of(packet: &Packet<'_>) -> u8 {
 /// Why an endpoint refused a call. Its state, `sent` and slot are
 /// unchanged. 12 bytes on 32-bit targets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[non_exhaustive]
 pub enum LinkError {
     /// The map, `sent` or slot does not fit the endpoint: another layout
@@ -281,6 +282,7 @@ pub struct Timing {
 
 /// Where a [`RobotLink`] is in the protocol (see the module docs). 8 bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Phase {
     /// No leader known: sending probes until one answers with a resync.
     Unsynced,
@@ -299,6 +301,7 @@ pub enum Phase {
 
 /// What [`RobotLink::receive`] did with a packet. 8 bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[non_exhaustive]
 pub enum RobotEvent {
     /// The ack of the update in flight: `cells` cells of `sent` now hold
@@ -605,6 +608,7 @@ fn mark_uncertain(sent: &mut GridViewMut<'_>, changes: &[Change]) {
 
 /// Where a [`LeaderLink`] is with its robot (see the module docs). 4 bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum LeaderState {
     /// Nothing heard from the robot since the leader started.
     Empty,
@@ -624,6 +628,7 @@ pub enum LeaderState {
 /// What [`LeaderLink::receive`] did with an update. 8 bytes on 32-bit
 /// targets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Received {
     /// Cells written into the slot and into `changed[..applied]`: pass
     /// those to [`crate::exchange::fuse_team_at`]. 0 for a duplicate, an

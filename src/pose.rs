@@ -171,6 +171,8 @@ pub(crate) fn add_angles((sa, ca): (f32, f32), (sb, cb): (f32, f32)) -> (f32, f3
 /// The same type is a robot's pose in the world and a sensor's mounting pose
 /// on the robot (in the robot's frame: x forward, y to the left).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Pose {
     /// x, metres.
     pub x: f32,

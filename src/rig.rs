@@ -61,6 +61,8 @@ pub struct Rig<'p, const N: usize> {
 
 /// What one rig cycle did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RigUpdate {
     /// Map cells changed, summed over the sensors (a cell seen by two sensors
     /// counts twice).

@@ -26,6 +26,8 @@ pub const RESYNC_BEAMS: usize = 64;
 
 /// What one scan did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ScanUpdate {
     /// Map cells changed, summed over the beams.
     pub updated: usize,

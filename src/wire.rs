@@ -364,6 +364,7 @@ pub struct Encoded {
 /// Why a packet could not be written. `buf` holds nothing to send. 8 bytes
 /// on 32-bit targets, 16 on 64-bit ones.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[non_exhaustive]
 pub enum EncodeError {
     /// The buffer is shorter than the header and checksum, or than the
@@ -413,6 +414,7 @@ impl core::error::Error for EncodeError {}
 /// bytes can be wrong, listed in the order [`decode`] checks them (the
 /// checks of one cell come in no set order). 2 bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[non_exhaustive]
 pub enum DecodeError {
     /// Fewer than [`OVERHEAD`] (13) bytes: not even a header and a checksum.

@@ -734,8 +734,9 @@ int32_t cpm_pattern_build(cpm_pattern *pattern, const cpm_fov *fov, float cell_s
 //
 // Cost: one pass over the values.
 //
-// Errors: as `cpm_pattern_build`, `CPM_E_INVALID_DIMENSIONS` for a wrong
-// `count`, `CPM_E_NON_FINITE` / `CPM_E_INVALID_PROBABILITY` for a value.
+// Errors: as `cpm_pattern_build` (`CPM_E_CAPACITY_TOO_SMALL` for a
+// `count` below the capacity), `CPM_E_INVALID_DIMENSIONS` for one above
+// it, `CPM_E_NON_FINITE` / `CPM_E_INVALID_PROBABILITY` for a value.
 //
 // # Safety
 // See `docs/FFI.md`.

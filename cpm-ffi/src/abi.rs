@@ -16,7 +16,11 @@
 use core::ffi::c_char;
 use core::mem::{align_of, size_of};
 
-use cpm::{GridView, GridViewMut, P8, P16, PatternSlice};
+#[cfg(feature = "p8")]
+use cpm::P8;
+#[cfg(feature = "p16")]
+use cpm::P16;
+use cpm::{GridView, GridViewMut, PatternSlice};
 
 use crate::ops::{self, AnyMut, AnyRef, LeaderState, MapState, RigState, RobotState, Status};
 use crate::status::{name, *};
@@ -300,6 +304,7 @@ unsafe fn view<'a>(st: &MapState) -> Status<AnyRef<'a>> {
                 )
                 .map_err(ops::err)?,
             ),
+            #[cfg(feature = "p16")]
             CPM_CELL_P16 => AnyRef::P16(
                 GridView::from_slice(
                     core::slice::from_raw_parts(st.cells.cast::<P16>(), st.len),
@@ -310,7 +315,8 @@ unsafe fn view<'a>(st: &MapState) -> Status<AnyRef<'a>> {
                 )
                 .map_err(ops::err)?,
             ),
-            _ => AnyRef::P8(
+            #[cfg(feature = "p8")]
+            CPM_CELL_P8 => AnyRef::P8(
                 GridView::from_slice(
                     core::slice::from_raw_parts(st.cells.cast::<P8>(), st.len),
                     w,
@@ -320,6 +326,7 @@ unsafe fn view<'a>(st: &MapState) -> Status<AnyRef<'a>> {
                 )
                 .map_err(ops::err)?,
             ),
+            _ => return Err(CPM_E_CELL_TYPE),
         }
     };
     Ok(any)
@@ -345,6 +352,7 @@ unsafe fn view_mut<'a>(st: &MapState) -> Status<AnyMut<'a>> {
                 )
                 .map_err(ops::err)?,
             ),
+            #[cfg(feature = "p16")]
             CPM_CELL_P16 => AnyMut::P16(
                 GridViewMut::from_slice(
                     core::slice::from_raw_parts_mut(st.cells.cast::<P16>(), st.len),
@@ -355,7 +363,8 @@ unsafe fn view_mut<'a>(st: &MapState) -> Status<AnyMut<'a>> {
                 )
                 .map_err(ops::err)?,
             ),
-            _ => AnyMut::P8(
+            #[cfg(feature = "p8")]
+            CPM_CELL_P8 => AnyMut::P8(
                 GridViewMut::from_slice(
                     core::slice::from_raw_parts_mut(st.cells.cast::<P8>(), st.len),
                     w,
@@ -365,6 +374,7 @@ unsafe fn view_mut<'a>(st: &MapState) -> Status<AnyMut<'a>> {
                 )
                 .map_err(ops::err)?,
             ),
+            _ => return Err(CPM_E_CELL_TYPE),
         }
     };
     Ok(any)
@@ -861,8 +871,9 @@ pub unsafe extern "C" fn cpm_pattern_build(
 ///
 /// Cost: one pass over the values.
 ///
-/// Errors: as `cpm_pattern_build` (`CPM_E_CAPACITY_TOO_SMALL` for a `count`
-/// below the capacity), `CPM_E_INVALID_DIMENSIONS` for one above it, `CPM_E_NON_FINITE` / `CPM_E_INVALID_PROBABILITY` for a value.
+/// Errors: as `cpm_pattern_build` (`CPM_E_CAPACITY_TOO_SMALL` for a
+/// `count` below the capacity), `CPM_E_INVALID_DIMENSIONS` for one above
+/// it, `CPM_E_NON_FINITE` / `CPM_E_INVALID_PROBABILITY` for a value.
 ///
 /// # Safety
 /// See `docs/FFI.md`.

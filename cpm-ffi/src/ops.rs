@@ -2,12 +2,21 @@
 //! references and slices that `abi` has checked. No raw pointer is read
 //! here; every error is a status code and nothing panics.
 
+#![allow(
+    irrefutable_let_patterns,
+    reason = "with the compact cell types left out (features), a map is always a float map"
+)]
+
+#[cfg(feature = "p8")]
+use cpm::P8;
+#[cfg(feature = "p16")]
+use cpm::P16;
 use cpm::exchange::Change;
 use cpm::link::{LeaderLink, Phase, RobotEvent, RobotLink, Timing};
 use cpm::wire::{self, Ack, Expect, Packet, Resync, UpdateHeader};
 use cpm::{
-    BelowMinRange, Clamp, Error, FieldOfView, Geometry, GridView, GridViewMut, NoEcho, Outcome, P8,
-    P16, PatternSlice, PatternSpec, Rig,
+    BelowMinRange, Clamp, Error, FieldOfView, Geometry, GridView, GridViewMut, NoEcho, Outcome,
+    PatternSlice, PatternSpec, Rig,
 };
 
 use crate::status::*;
@@ -51,14 +60,18 @@ pub(crate) type RigState = Rig<'static, CPM_RIG_MAX_SENSORS>;
 /// A map of any cell type, read-only.
 pub(crate) enum AnyRef<'a> {
     F32(GridView<'a, f32>),
+    #[cfg(feature = "p16")]
     P16(GridView<'a, P16>),
+    #[cfg(feature = "p8")]
     P8(GridView<'a, P8>),
 }
 
 /// A map of any cell type, mutable.
 pub(crate) enum AnyMut<'a> {
     F32(GridViewMut<'a, f32>),
+    #[cfg(feature = "p16")]
     P16(GridViewMut<'a, P16>),
+    #[cfg(feature = "p8")]
     P8(GridViewMut<'a, P8>),
 }
 
@@ -68,14 +81,18 @@ macro_rules! each {
     ($any:expr, $kind:ident, $v:ident => $e:expr) => {
         match $any {
             $kind::F32($v) => $e,
+            #[cfg(feature = "p16")]
             $kind::P16($v) => $e,
+            #[cfg(feature = "p8")]
             $kind::P8($v) => $e,
         }
     };
     ($any:expr, $kind:ident, mut $v:ident => $e:expr) => {
         match $any {
             $kind::F32(mut $v) => $e,
+            #[cfg(feature = "p16")]
             $kind::P16(mut $v) => $e,
+            #[cfg(feature = "p8")]
             $kind::P8(mut $v) => $e,
         }
     };
@@ -85,7 +102,9 @@ macro_rules! each {
 pub(crate) fn cell_bytes(cell_type: u8) -> Status<usize> {
     match cell_type {
         CPM_CELL_F32 => Ok(4),
+        #[cfg(feature = "p16")]
         CPM_CELL_P16 => Ok(2),
+        #[cfg(feature = "p8")]
         CPM_CELL_P8 => Ok(1),
         _ => Err(CPM_E_CELL_TYPE),
     }
@@ -95,7 +114,9 @@ pub(crate) fn cell_bytes(cell_type: u8) -> Status<usize> {
 pub(crate) fn cell_align(cell_type: u8) -> Status<usize> {
     match cell_type {
         CPM_CELL_F32 => Ok(align_of::<f32>()),
+        #[cfg(feature = "p16")]
         CPM_CELL_P16 => Ok(align_of::<P16>()),
+        #[cfg(feature = "p8")]
         CPM_CELL_P8 => Ok(align_of::<P8>()),
         _ => Err(CPM_E_CELL_TYPE),
     }

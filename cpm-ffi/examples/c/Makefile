@@ -2,10 +2,8 @@
 # (QEMU mps2-an386) and a Cortex-M0 (QEMU microbit), linked with the
 # staticlib, and the host test. From the repository root:
 #
-#   cargo build -p cpm-ffi --profile ffi --target thumbv7em-none-eabihf
-#   cargo build -p cpm-ffi --profile ffi --target thumbv6m-none-eabi
-#   cargo build -p cpm-ffi --profile ffi
-#   make -C cpm-ffi/examples/c all          # m4-64 m0-32 m4-64-p8 m0-64-p8 host
+#   cpm-ffi/examples/c/build-libs.sh        # the staticlibs, into target/ffi-lib
+#   make -C cpm-ffi/examples/c all          # m4-64 m4-64-all m0-32 m4-64-p8 m0-64-p8 host
 #   qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -display none -monitor none \
 #       -serial none -semihosting-config enable=on,target=native \
 #       -kernel cpm-ffi/examples/c/build/m4-64.elf
@@ -27,13 +25,14 @@ CFLAGS_COMMON := -std=c11 -Wall -Wextra -Werror -Os -g -ffp-contract=off \
 M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 M0 := -mcpu=cortex-m0 -mthumb
 LDFLAGS_FW := -nostdlib -Wl,--gc-sections -Wl,-z,noexecstack
-LIB_M4 := $(TARGET_DIR)/thumbv7em-none-eabihf/ffi/libcpm_ffi.a
-LIB_M0 := $(TARGET_DIR)/thumbv6m-none-eabi/ffi/libcpm_ffi.a
-LIB_HOST := $(TARGET_DIR)/ffi/libcpm_ffi.a
+LIBS ?= $(TARGET_DIR)/ffi-lib
+M4LIB := $(LIBS)/thumbv7em-none-eabihf
+M0LIB := $(LIBS)/thumbv6m-none-eabi
+LIB_HOST := $(LIBS)/host.a
 SRC := cortexm.c script.c
 
 .PHONY: all host clean
-all: $(OUT)/m4-64.elf $(OUT)/m0-32.elf $(OUT)/m4-64-p8.elf $(OUT)/m0-64-p8.elf host
+all: $(OUT)/m4-64.elf $(OUT)/m4-64-all.elf $(OUT)/m0-32.elf $(OUT)/m4-64-p8.elf $(OUT)/m0-64-p8.elf host
 host: $(OUT)/host_test
 
 $(OUT):
@@ -45,10 +44,13 @@ $(OUT)/$(1).elf: $(SRC) script.h script_data.h cortexm.ld $(5) $(if $(findstring
 	$(CROSS)gcc $(CFLAGS_COMMON) $(2) $(4) -I$(OUT) $(SRC) $(LDFLAGS_FW) \
 		-T $(FW)/$(3) -T cortexm.ld $(5) -lgcc -o $$@
 endef
-$(eval $(call fw,m4-64,$(M4),memory-mps2-an386.x,-DSIDE=64,$(LIB_M4)))
-$(eval $(call fw,m0-32,$(M0),memory-microbit.x,-DSIDE=32,$(LIB_M0)))
-$(eval $(call fw,m4-64-p8,$(M4),memory-mps2-an386.x,-DSIDE=64 -DCELLS_P8 -DPREBUILT_PATTERN,$(LIB_M4)))
-$(eval $(call fw,m0-64-p8,$(M0),memory-microbit.x,-DSIDE=64 -DCELLS_P8 -DPREBUILT_PATTERN,$(LIB_M0)))
+# The script's firmwares with the library of their cell types; m4-64-all
+# links the library of every cell type (the default features).
+$(eval $(call fw,m4-64,$(M4),memory-mps2-an386.x,-DSIDE=64,$(M4LIB)-f32.a))
+$(eval $(call fw,m4-64-all,$(M4),memory-mps2-an386.x,-DSIDE=64,$(M4LIB)-all.a))
+$(eval $(call fw,m0-32,$(M0),memory-microbit.x,-DSIDE=32,$(M0LIB)-f32.a))
+$(eval $(call fw,m4-64-p8,$(M4),memory-mps2-an386.x,-DSIDE=64 -DCELLS_P8 -DPREBUILT_PATTERN,$(M4LIB)-p8.a))
+$(eval $(call fw,m0-64-p8,$(M0),memory-microbit.x,-DSIDE=64 -DCELLS_P8 -DPREBUILT_PATTERN,$(M0LIB)-p8.a))
 
 # The host test (and the script at 64 x 64, f32), for valgrind.
 $(OUT)/host_test: host_test.c script.c script.h script_data.h $(LIB_HOST) | $(OUT)
