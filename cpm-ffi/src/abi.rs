@@ -830,8 +830,9 @@ pub unsafe extern "C" fn cpm_pattern_capacity(
 /// 0). The values must stay valid and unwritten while the pattern (or a
 /// rig holding it) is used. Do not re-initialise a pattern a rig holds.
 ///
-/// Cost: the exact area of each entry's cell inside the sector; about
-/// 1.3 M instructions on a Cortex-M0 for the 10 cm sonar (84 entries).
+/// Cost: the exact area of each entry's cell inside the sector (the Rust
+/// firmware's boot, three maps placed and the 10 cm sonar's 84 entries
+/// built, takes 1.33 M instructions on a Cortex-M0: docs/FIRMWARE.md).
 ///
 /// Errors: the field of view's (`CPM_E_NON_FINITE`,
 /// `CPM_E_NON_POSITIVE_LENGTH`, `CPM_E_LENGTH_OUT_OF_RANGE`,
