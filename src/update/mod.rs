@@ -101,6 +101,8 @@ use target::*;
 
 /// What one reading did to the map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Update {
     /// Cells of the map that the reading changed the evidence of (free or
     /// occupied, inside the cone).
@@ -120,6 +122,8 @@ pub struct Update {
 
 /// How a reading was interpreted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum Outcome {
     /// An echo inside the sensor's range.
