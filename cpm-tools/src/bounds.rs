@@ -24,12 +24,17 @@ pub enum BoundsError {
     /// The cell size or margin is NaN, infinite, or not positive (margin:
     /// negative).
     BadArgument,
-    /// The map would have more than [`MAX_SIDE`] cells on a side.
+    /// The map would have more than [`MAX_SIDE`] (or the caller's limit)
+    /// cells on a side.
     TooLarge {
         /// Cells along x.
         width: f64,
         /// Cells along y.
         height: f64,
+        /// The limit, cells a side.
+        limit: usize,
+        /// The rectangle, `[min_x, min_y, max_x, max_y]` metres.
+        rect: [f64; 4],
     },
     /// `cpm` refused the geometry.
     Geometry(cpm::Error),
@@ -42,9 +47,14 @@ impl fmt::Display for BoundsError {
             BoundsError::BadArgument => {
                 f.write_str("the cell size must be positive and the margin non-negative")
             }
-            BoundsError::TooLarge { width, height } => write!(
+            BoundsError::TooLarge {
+                width,
+                height,
+                limit,
+                rect: [x0, y0, x1, y1],
+            } => write!(
                 f,
-                "the map would be {width:.0} x {height:.0} cells, more than {MAX_SIDE} a side"
+                "the map would be {width:.0} x {height:.0} cells (x {x0:.1} .. {x1:.1} m, y {y0:.1} .. {y1:.1} m), more than {limit} a side"
             ),
             BoundsError::Geometry(e) => write!(f, "invalid geometry: {e}"),
         }
@@ -115,6 +125,20 @@ impl Bounds {
         cell_size: f32,
         margin: f32,
     ) -> Result<(Geometry, usize, usize), BoundsError> {
+        self.grid_within(cell_size, margin, MAX_SIDE)
+    }
+
+    /// [`Bounds::grid`] with at most `max_side` cells a side (and never more
+    /// than [`MAX_SIDE`]).
+    ///
+    /// # Errors
+    /// As [`Bounds::grid`], [`BoundsError::TooLarge`] beyond `max_side`.
+    pub fn grid_within(
+        &self,
+        cell_size: f32,
+        margin: f32,
+        max_side: usize,
+    ) -> Result<(Geometry, usize, usize), BoundsError> {
         let [x0, y0, x1, y1] = self.rect.ok_or(BoundsError::Empty)?;
         let cs = f64::from(cell_size);
         let m = f64::from(margin);
@@ -126,11 +150,14 @@ impl Bounds {
         // floor + 1: a point exactly on the far edge still falls in a cell.
         let w = ((x1 + m - ox) / cs).floor() + 1.0;
         let h = ((y1 + m - oy) / cs).floor() + 1.0;
-        let limit = MAX_SIDE as f64;
+        let max_side = max_side.min(MAX_SIDE);
+        let limit = max_side as f64;
         if !(w <= limit && h <= limit) {
             return Err(BoundsError::TooLarge {
                 width: w,
                 height: h,
+                limit: max_side,
+                rect: [x0, y0, x1, y1],
             });
         }
         let g = Geometry::new(cell_size, ox as f32, oy as f32).map_err(BoundsError::Geometry)?;
@@ -158,6 +185,11 @@ mod tests {
         ));
         let (_, w, h) = b.grid(0.5, 0.0).unwrap();
         assert_eq!((w, h), (4001, 3));
+        assert!(matches!(
+            b.grid_within(0.5, 0.0, 4000),
+            Err(BoundsError::TooLarge { limit: 4000, .. })
+        ));
+        assert!(b.grid_within(0.5, 0.0, 4001).is_ok());
     }
 
     #[test]

@@ -57,21 +57,32 @@
 //!
 //! # No return
 //!
-//! A reading at or above the *maximum reading* means the laser saw nothing.
-//! That maximum is, in order of precedence: the value given in
-//! [`Options::max_reading`], the `ROBOTLASER1` line's `maximum_range`, the
-//! log's `PARAM robot_front_laser_max`, or [`DEFAULT_MAX_READING`] (50 m,
-//! CARMEN's default). The SICK scanners of the shared logs report 50 m
-//! (ACES) and 81.91 m (CSAIL, whose log says `robot_front_laser_max 50`);
-//! both are at or above 50 m, so the default treats them right.
+//! Which readings mean "the laser saw nothing" is best decided from the
+//! whole log ([`crate::noreturn`], which [`crate::replay`] does in a first
+//! pass and hands to the reader as [`Options::no_return`]). A reader on its
+//! own sees one line at a time, so without that rule a reading at or above
+//! the *maximum reading* is no return, the maximum being, in order of
+//! precedence: [`Options::max_reading`], the `ROBOTLASER1` line's
+//! `maximum_range`, the log's `PARAM robot_front_laser_max`, or
+//! [`DEFAULT_MAX_READING`] (50 m, CARMEN's default). [`Reader::declared`]
+//! gives the log's own limit, for the decision.
 //!
 //! # Bad lines and bad beams
 //!
 //! A truncated line, a non-numeric field, a beam count that does not match
 //! the line (or the first scan of the log), or a NaN or infinite pose give a
 //! [`LineError`] with the line's number. Under [`Policy::Skip`] the reader
-//! counts it ([`Reader::skipped`]) and goes on; under [`Policy::Stop`] it
+//! counts it ([`Reader::skipped`]; [`Reader::record_skipped`] keeps each one
+//! for [`Reader::drain_skipped`]) and goes on; under [`Policy::Stop`] it
 //! yields the error and ends.
+//!
+//! A last line without an end of line is read like any other (a record
+//! cut off inside its last field, CARMEN's unused logger timestamp, still
+//! reads right; cut anywhere else it has too few fields): if it does not
+//! parse, its error is [`LineErrorKind::HalfWritten`]. An input that breaks
+//! off (a truncated `.gz`) yields the lines before the break, then
+//! [`ReadError::Broken`] with the line and byte offset, then ends: the same
+//! scans as the file cut cleanly at the break.
 //!
 //! A reading that is a number but not a range (NaN, infinite, negative) is a
 //! *bad beam*: under [`BadBeams::Skip`] (the default) it is kept as written,
@@ -102,6 +113,7 @@ use std::io::BufRead;
 use std::path::Path;
 
 use crate::lines::{Fields, Lines, open_maybe_gz};
+use crate::noreturn::{Declared, NoReturnRule};
 use crate::{LineError, LineErrorKind, Policy, ReadError};
 
 /// The maximum reading assumed when neither the user, the line nor a
@@ -144,11 +156,17 @@ pub struct Options {
     pub flaser_angles: FlaserAngles,
     /// What a bad reading does.
     pub bad_beams: BadBeams,
+    /// Which readings are no return, decided for the whole log
+    /// ([`crate::noreturn::decide`]); overrides `max_reading` and the log's
+    /// own limits. `None`: one line at a time (see the module docs).
+    pub no_return: Option<NoReturnRule>,
 }
 
 /// One laser scan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scan {
+    /// The scan's 1-based line number in the log.
+    pub line: usize,
     /// The line's timestamp, seconds.
     pub timestamp: f64,
     /// The laser's pose in the world (corrected pose), metres and radians.
@@ -158,8 +176,12 @@ pub struct Scan {
     pub start_angle: f32,
     /// Angle between consecutive beams, radians.
     pub angle_increment: f32,
-    /// The maximum reading: a range at or above it is "no return".
+    /// The maximum reading: a range at or above it is "no return"
+    /// (`+∞`: none).
     pub max_reading: f32,
+    /// A range equal to this is "no return" too (a code below
+    /// `max_reading`, [`NoReturnRule::code`]).
+    pub no_return_code: Option<f32>,
     /// The ranges, metres, in beam order.
     pub ranges: Vec<f32>,
 }
@@ -173,9 +195,15 @@ impl Scan {
     /// Whether beam `i` saw nothing (its reading is at or above the maximum
     /// reading); `false` for a beam that does not exist or is bad.
     pub fn is_no_return(&self, i: usize) -> bool {
-        self.ranges
-            .get(i)
-            .is_some_and(|&r| r.is_finite() && r >= self.max_reading)
+        self.ranges.get(i).is_some_and(|&r| self.rule().is_no_return(r))
+    }
+
+    /// The scan's no-return rule.
+    pub fn rule(&self) -> NoReturnRule {
+        NoReturnRule {
+            at_or_above: self.max_reading,
+            code: self.no_return_code,
+        }
     }
 
     /// Whether beam `i`'s reading is NaN, infinite or negative (kept under
@@ -214,7 +242,7 @@ impl Scan {
     pub fn measurement(&self, i: usize) -> cpm::Measurement {
         match self.ranges.get(i) {
             Some(&r) if r.is_finite() && r >= 0.0 => {
-                if r >= self.max_reading {
+                if self.rule().is_no_return(r) {
                     cpm::Measurement::NoReturn
                 } else {
                     cpm::Measurement::Range(r)
@@ -240,8 +268,11 @@ pub struct Reader<R> {
     options: Options,
     policy: Policy,
     params: Params,
+    line_max: Option<f32>,
     beams: Option<usize>,
     skipped: usize,
+    record: bool,
+    recorded: Vec<LineError>,
     done: bool,
 }
 
@@ -263,9 +294,43 @@ impl<R: BufRead> Reader<R> {
             options,
             policy: Policy::Stop,
             params: Params::default(),
+            line_max: None,
             beams: None,
             skipped: 0,
+            record: false,
+            recorded: Vec::new(),
             done: false,
+        }
+    }
+
+    /// The same reader, keeping each bad line it skips for
+    /// [`Reader::drain_skipped`] (drain them as you go: they are held until
+    /// then).
+    pub fn record_skipped(mut self, on: bool) -> Self {
+        self.record = on;
+        self
+    }
+
+    /// The bad lines skipped since the last call (with
+    /// [`Reader::record_skipped`]).
+    pub fn drain_skipped(&mut self) -> std::vec::Drain<'_, LineError> {
+        self.recorded.drain(..)
+    }
+
+    /// The maximum range the log states itself, read so far: the first
+    /// `ROBOTLASER1` line's `maximum_range`, else `PARAM
+    /// robot_front_laser_max`.
+    pub fn declared(&self) -> Option<Declared> {
+        match (self.line_max, self.params.max_reading) {
+            (Some(value), _) => Some(Declared {
+                value,
+                source: "ROBOTLASER1 maximum_range",
+            }),
+            (None, Some(value)) => Some(Declared {
+                value,
+                source: "PARAM robot_front_laser_max",
+            }),
+            (None, None) => None,
         }
     }
 
@@ -325,12 +390,16 @@ impl<R: BufRead> Reader<R> {
         }
     }
 
-    fn max_reading(&self, from_line: Option<f32>) -> f32 {
-        self.options
-            .max_reading
-            .or(from_line)
-            .or(self.params.max_reading)
-            .unwrap_or(DEFAULT_MAX_READING)
+    fn rule(&self, from_line: Option<f32>) -> NoReturnRule {
+        self.options.no_return.unwrap_or_else(|| {
+            NoReturnRule::at_or_above(
+                self.options
+                    .max_reading
+                    .or(from_line)
+                    .or(self.params.max_reading)
+                    .unwrap_or(DEFAULT_MAX_READING),
+            )
+        })
     }
 
     fn check_beams(&mut self, n: usize) -> Result<(), LineErrorKind> {
@@ -375,12 +444,15 @@ impl<R: BufRead> Reader<R> {
         let timestamp = f.number(2 + n + 6)?;
         let (start_angle, angle_increment) = self.flaser_layout(n);
         self.beams = Some(n);
+        let rule = self.rule(None);
         Ok(Scan {
+            line: self.lines.number(),
             timestamp,
             pose,
             start_angle,
             angle_increment,
-            max_reading: self.max_reading(None),
+            max_reading: rule.at_or_above,
+            no_return_code: rule.code,
             ranges,
         })
     }
@@ -434,14 +506,31 @@ impl<R: BufRead> Reader<R> {
         let timestamp = f.number(pose_at + 11)?;
         self.beams = Some(n);
         let line_max = (max_range > 0.0).then_some(max_range);
+        if self.line_max.is_none() {
+            self.line_max = line_max;
+        }
+        let rule = self.rule(line_max);
         Ok(Scan {
+            line: self.lines.number(),
             timestamp,
             pose,
             start_angle,
             angle_increment,
-            max_reading: self.max_reading(line_max),
+            max_reading: rule.at_or_above,
+            no_return_code: rule.code,
             ranges,
         })
+    }
+}
+
+/// A bad last line without an end of line is a half-written one.
+pub(crate) fn half_written(unterminated: bool, text: &str, kind: LineErrorKind) -> LineErrorKind {
+    if unterminated {
+        LineErrorKind::HalfWritten {
+            fields: text.split_ascii_whitespace().count(),
+        }
+    } else {
+        kind
     }
 }
 
@@ -458,15 +547,22 @@ impl<R: BufRead> Iterator for Reader<R> {
                 }
                 Err(e) => {
                     self.done = true;
-                    return Some(Err(ReadError::Io(e)));
+                    return Some(Err(e));
                 }
             };
             match self.parse(&text) {
                 Ok(Some(scan)) => return Some(Ok(scan)),
                 Ok(None) => {}
                 Err(kind) => match self.policy {
-                    Policy::Skip => self.skipped += 1,
+                    Policy::Skip => {
+                        self.skipped += 1;
+                        if self.record {
+                            let kind = half_written(self.lines.unterminated(), &text, kind);
+                            self.recorded.push(LineError { line: number, kind });
+                        }
+                    }
                     Policy::Stop => {
+                        let kind = half_written(self.lines.unterminated(), &text, kind);
                         self.done = true;
                         return Some(Err(ReadError::Line(LineError { line: number, kind })));
                     }

@@ -43,9 +43,40 @@
 //!    offset in quarter-pixel steps (±1 pixel) are searched for the highest
 //!    F1 itself.
 //!
-//! The search assumes no rotation and no mirror. It costs about
+//! [`fit`] assumes no rotation and no mirror. It costs about
 //! `41 · 625 · (n + m)` lookups for `n` occupied map pixels and `m`
 //! occupied picture pixels (step 2), then `9 · 81` more scores.
+//!
+//! # With rotation ([`fit_rotated`])
+//!
+//! A map drawn in another frame than the picture's scores near zero at
+//! every scale and offset, so [`fit_rotated`] searches the rotation too:
+//!
+//! 1. the orientation of the walls around each occupied cell (the principal
+//!    axis of the occupied cells within 4 cells, or pixels, weighted by how
+//!    line-like they are) is histogrammed modulo 90° in 1° bins, for the map
+//!    and for the picture; the circular cross-correlation's peak is the
+//!    rotation modulo 90°;
+//! 2. the four rotations it leaves (`+ k · 90°`) each get [`fit`]'s scale
+//!    and offset search; the best is kept;
+//! 3. the rotation is refined by ±1° in 0.25° steps, each with step 3's
+//!    fine scale and offset search.
+//!
+//! It costs about four times [`fit`]. Buildings whose walls share no
+//! dominant direction give a flat histogram; the four candidates still
+//! cover their quarter-turns, and a rotation between them is missed: a low
+//! F1 after [`fit_rotated`] says the placement was not found, not that the
+//! map is bad.
+//!
+//! # Free space ([`free_agreement`])
+//!
+//! At a placement, the map's free cells (`p` below `map_server`'s 0.196)
+//! are projected to pixels like the occupied ones: precision is the share
+//! of those pixels that the picture calls free, recall the share of the
+//! picture's free pixels that hold a free map cell (exact pixels: free space
+//! is an area, not a line). A pixel that straddles a wall holds free map
+//! cells and a dark picture pixel, so precision stays below 1 on a perfect
+//! map.
 
 use std::fmt;
 use std::path::Path;
@@ -195,15 +226,34 @@ impl Reference {
     }
 }
 
-/// Where a picture lies in the world.
+/// Where a picture lies in the world: a world point is turned by
+/// `rotation` about the world's origin, then scaled and offset.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fit {
     /// Metres per pixel.
     pub scale: f64,
-    /// World x of the picture's left edge.
+    /// World x of the picture's left edge (in the turned frame).
     pub offset_x: f64,
-    /// World y of the picture's top edge.
+    /// World y of the picture's top edge (in the turned frame).
     pub offset_y: f64,
+    /// Radians, counter-clockwise, by which the map is turned onto the
+    /// picture (0: [`fit`]'s assumption).
+    pub rotation: f64,
+}
+
+/// Agreement of free space at a placement ([`free_agreement`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FreeScore {
+    /// Share of the map's free pixels that the picture calls free.
+    pub precision: f64,
+    /// Share of the picture's free pixels that the map calls free.
+    pub recall: f64,
+    /// Their harmonic mean.
+    pub f1: f64,
+    /// Free map pixels.
+    pub map_pixels: usize,
+    /// Free picture pixels.
+    pub reference_pixels: usize,
 }
 
 /// Precision, recall and F1 of occupied cells.
@@ -245,7 +295,23 @@ fn cells<M: Occupancy + ?Sized>(map: &M, want: fn(Class) -> bool) -> Vec<(f64, f
     out
 }
 
+/// `points` turned by `angle` radians about the origin.
+fn rotate(points: &[(f64, f64)], angle: f64) -> Vec<(f64, f64)> {
+    let (s, c) = angle.sin_cos();
+    points
+        .iter()
+        .map(|&(x, y)| (c * x - s * y, s * x + c * y))
+        .collect()
+}
+
 fn project(points: &[(f64, f64)], fit: &Fit) -> Vec<(i64, i64)> {
+    let turned;
+    let points = if fit.rotation == 0.0 {
+        points
+    } else {
+        turned = rotate(points, fit.rotation);
+        &turned
+    };
     let mut px: Vec<(i64, i64)> = points
         .iter()
         .map(|&(x, y)| {
@@ -396,6 +462,38 @@ pub fn score<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit) -
     score_pixels(&Target::new(reference), &project(&occupied, fit))
 }
 
+/// The agreement of `map`'s free space with `reference`'s at `fit` (see
+/// the module docs).
+pub fn free_agreement<M: Occupancy + ?Sized>(
+    reference: &Reference,
+    map: &M,
+    fit: &Fit,
+) -> FreeScore {
+    let ours = project(&cells(map, |c| c == Class::Free), fit);
+    let hits = ours
+        .iter()
+        .filter(|&&(u, v)| reference.class(u, v) == Class::Free)
+        .count();
+    let theirs: Vec<(i64, i64)> = reference.pixels(|c| c == Class::Free).collect();
+    let covered = theirs
+        .iter()
+        .filter(|p| ours.binary_search(p).is_ok())
+        .count();
+    let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    let (precision, recall) = (ratio(hits, ours.len()), ratio(covered, theirs.len()));
+    FreeScore {
+        precision,
+        recall,
+        f1: if precision + recall > 0.0 {
+            2.0 * precision * recall / (precision + recall)
+        } else {
+            0.0
+        },
+        map_pixels: ours.len(),
+        reference_pixels: theirs.len(),
+    }
+}
+
 /// The box from the 2nd to the 98th percentile of each coordinate: the
 /// extent of the walls, blind to a few stray cells at the end of long beams.
 fn robust_box(points: &[(f64, f64)]) -> Option<[f64; 4]> {
@@ -426,6 +524,159 @@ pub fn fit<M: Occupancy + ?Sized>(
     map: &M,
 ) -> Result<(Fit, Score), EvalError> {
     let occupied = cells(map, |c| c == Class::Occupied);
+    fit_points(reference, &Target::new(reference), &occupied, 0.0)
+}
+
+/// [`fit`] at a given rotation (radians).
+///
+/// # Errors
+/// As [`fit`].
+pub fn fit_at<M: Occupancy + ?Sized>(
+    reference: &Reference,
+    map: &M,
+    rotation: f64,
+) -> Result<(Fit, Score), EvalError> {
+    let occupied = cells(map, |c| c == Class::Occupied);
+    fit_points(reference, &Target::new(reference), &occupied, rotation)
+}
+
+/// [`fit`] over rotations too (see the module docs).
+///
+/// # Errors
+/// As [`fit`].
+pub fn fit_rotated<M: Occupancy + ?Sized>(
+    reference: &Reference,
+    map: &M,
+) -> Result<(Fit, Score), EvalError> {
+    let occupied = cells(map, |c| c == Class::Occupied);
+    let target = Target::new(reference);
+    let cs = f64::from(map.geometry().cell_size());
+    let ours = orientations(&occupied, cs);
+    let ref_pts: Vec<(f64, f64)> = target
+        .pixels
+        .iter()
+        .map(|&(u, v)| (u as f64, -(v as f64)))
+        .collect();
+    let theirs = orientations(&ref_pts, 1.0);
+    let base = best_shift(&ours, &theirs).to_radians();
+    let mut best: Option<(Fit, Score)> = None;
+    for k in 0..4 {
+        let angle = base + f64::from(k) * std::f64::consts::FRAC_PI_2;
+        let found = fit_points(reference, &target, &occupied, angle)?;
+        if best.as_ref().is_none_or(|b| better(&found.1, &b.1)) {
+            best = Some(found);
+        }
+    }
+    let (coarse, mut top) = best.ok_or(EvalError::NothingToAlign)?;
+    let mut top_fit = coarse;
+    for k in -4..=4 {
+        if k == 0 {
+            continue;
+        }
+        let angle = coarse.rotation + (0.25 * f64::from(k)).to_radians();
+        let turned = rotate(&occupied, angle);
+        let start = Fit {
+            rotation: 0.0,
+            ..coarse
+        };
+        let here = score_pixels(&target, &project(&turned, &start));
+        let (f, sc) = refine(&target, &turned, (start, here));
+        if better(&sc, &top) {
+            top = sc;
+            top_fit = Fit {
+                rotation: angle,
+                ..f
+            };
+        }
+    }
+    Ok((top_fit, top))
+}
+
+/// Histogram (90 bins of 1°) of the wall directions modulo 90° around each
+/// point, the points on a lattice of spacing `step`.
+fn orientations(points: &[(f64, f64)], step: f64) -> [f64; 90] {
+    use std::collections::HashSet;
+    const R: i64 = 4;
+    let cells: HashSet<(i64, i64)> = points
+        .iter()
+        .map(|&(x, y)| ((x / step).floor() as i64, (y / step).floor() as i64))
+        .collect();
+    let mut hist = [0.0f64; 90];
+    for &(cx, cy) in &cells {
+        let (mut n, mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for dy in -R..=R {
+            for dx in -R..=R {
+                if dx * dx + dy * dy <= R * R && cells.contains(&(cx + dx, cy + dy)) {
+                    let (x, y) = (dx as f64, dy as f64);
+                    n += 1.0;
+                    sx += x;
+                    sy += y;
+                    sxx += x * x;
+                    sxy += x * y;
+                    syy += y * y;
+                }
+            }
+        }
+        if n < 3.0 {
+            continue;
+        }
+        let (mx, my) = (sx / n, sy / n);
+        let (a, b, c) = (sxx / n - mx * mx, sxy / n - mx * my, syy / n - my * my);
+        let spread = a + c;
+        if spread <= 0.0 {
+            continue;
+        }
+        let line = ((a - c).powi(2) + 4.0 * b * b).sqrt() / spread;
+        let angle = 0.5 * (2.0 * b).atan2(a - c);
+        let deg = angle.to_degrees().rem_euclid(90.0);
+        let bin = (deg.floor() as usize).min(89);
+        if let Some(h) = hist.get_mut(bin) {
+            *h += line;
+        }
+    }
+    hist
+}
+
+/// The rotation (degrees, in [0, 90)) that best turns histogram `ours`
+/// onto `theirs`, by circular cross-correlation (smoothed over ±2 bins).
+fn best_shift(ours: &[f64; 90], theirs: &[f64; 90]) -> f64 {
+    let smooth = |h: &[f64; 90]| {
+        let mut out = [0.0; 90];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = (0..5)
+                .map(|k| h.get((i + 88 + k) % 90).copied().unwrap_or(0.0))
+                .sum();
+        }
+        out
+    };
+    let (a, b) = (smooth(ours), smooth(theirs));
+    let mut best = (0usize, f64::MIN);
+    for shift in 0..90 {
+        let c: f64 = (0..90)
+            .map(|i| a.get(i).copied().unwrap_or(0.0) * b.get((i + shift) % 90).copied().unwrap_or(0.0))
+            .sum();
+        if c > best.1 {
+            best = (shift, c);
+        }
+    }
+    best.0 as f64
+}
+
+/// [`fit`]'s search on world points turned by `rotation` (the returned
+/// [`Fit`] carries it).
+fn fit_points(
+    reference: &Reference,
+    target: &Target,
+    occupied: &[(f64, f64)],
+    rotation: f64,
+) -> Result<(Fit, Score), EvalError> {
+    let turned;
+    let occupied = if rotation == 0.0 {
+        occupied
+    } else {
+        turned = rotate(occupied, rotation);
+        &turned
+    };
     let ref_occupied: Vec<(f64, f64)> = reference
         .pixels(|c| c == Class::Occupied)
         .map(|(u, v)| (u as f64 + 0.5, v as f64 + 0.5))
@@ -441,11 +692,11 @@ pub fn fit<M: Occupancy + ?Sized>(
         scale: s,
         offset_x: 0.5 * (x0 + x1) - 0.5 * (u0 + u1) * s,
         offset_y: 0.5 * (y0 + y1) + 0.5 * (v0 + v1) * s,
+        rotation: 0.0,
     };
 
     // Step 2: coarse scales, integer shifts.
     const SHIFT: i64 = 12;
-    let target = Target::new(reference);
     let mut best = (centre(guess), Score::default());
     for k in -20..=20 {
         let s = guess * (1.0 + 0.01 * f64::from(k));
@@ -462,6 +713,7 @@ pub fn fit<M: Occupancy + ?Sized>(
                         // picture's origin by −du pixels.
                         offset_x: base.offset_x - du as f64 * s,
                         offset_y: base.offset_y + dv as f64 * s,
+                        rotation: 0.0,
                     };
                     best = (f, sc);
                 }
@@ -470,8 +722,18 @@ pub fn fit<M: Occupancy + ?Sized>(
     }
 
     // Step 3: fine scale and sub-pixel offset, maximising F1.
-    let coarse = best.0;
-    let mut top = best;
+    let (f, sc) = refine(target, occupied, best);
+    Ok((Fit { rotation, ..f }, sc))
+}
+
+/// Step 3 of the search around `start` (points already turned, rotation
+/// 0), keeping `start` unless a fit scores better.
+fn refine(target: &Target, occupied: &[(f64, f64)], start: (Fit, Score)) -> (Fit, Score) {
+    let coarse = start.0;
+    let Some([x0, y0, x1, y1]) = robust_box(occupied) else {
+        return start;
+    };
+    let mut top = start;
     for k in -4..=4 {
         let s = coarse.scale * (1.0 + 0.0025 * f64::from(k));
         // Keep the map's centre where the coarse fit put it.
@@ -484,15 +746,16 @@ pub fn fit<M: Occupancy + ?Sized>(
                     scale: s,
                     offset_x: cx - (cu + 0.25 * f64::from(i)) * s,
                     offset_y: cy + (cv + 0.25 * f64::from(j)) * s,
+                    rotation: 0.0,
                 };
-                let sc = score_pixels(&target, &project(&occupied, &f));
+                let sc = score_pixels(target, &project(occupied, &f));
                 if better(&sc, &top.1) {
                     top = (f, sc);
                 }
             }
         }
     }
-    Ok(top)
+    top
 }
 
 #[cfg(test)]
@@ -560,5 +823,60 @@ mod tests {
             super::fit(&reference, &empty),
             Err(EvalError::NothingToAlign)
         ));
+    }
+
+    /// The same room, the map turned by 30°: `fit` cannot align it,
+    /// `fit_rotated` finds the turn; free space agrees too.
+    #[test]
+    fn finds_a_rotated_alignment() {
+        let (w, h) = (40usize, 30usize);
+        let mut class = vec![Class::Unknown; w * h];
+        for v in 5..25 {
+            for u in 5..35 {
+                let wall = u == 5 || u == 34 || v == 5 || v == 24 || (u == 20 && v < 15);
+                class[v * w + u] = if wall { Class::Occupied } else { Class::Free };
+            }
+        }
+        let reference = Reference::from_classes(w, h, class);
+        let turn = 30f64.to_radians();
+        let g = Geometry::new(0.1, -12.0, -12.0).unwrap();
+        let mut map = ProbabilityMap::filled(240, 240, g, 0.5).unwrap();
+        for iy in 0..240 {
+            for ix in 0..240 {
+                let x = -12.0 + (ix as f64 + 0.5) * 0.1;
+                let y = -12.0 + (iy as f64 + 0.5) * 0.1;
+                let (xr, yr) = (
+                    turn.cos() * x - turn.sin() * y,
+                    turn.sin() * x + turn.cos() * y,
+                );
+                let (u, v) = (
+                    ((xr + 2.0) / 0.3).floor() as i64,
+                    ((4.0 - yr) / 0.3).floor() as i64,
+                );
+                let p = match reference.class(u, v) {
+                    Class::Occupied => 0.95,
+                    Class::Free => 0.05,
+                    Class::Unknown => 0.5,
+                };
+                map.set(ix, iy, p);
+            }
+        }
+        let (_, plain) = fit(&reference, &map).unwrap();
+        let (found, score) = fit_rotated(&reference, &map).unwrap();
+        assert!(score.f1 > 0.9, "{score:?} {found:?}");
+        assert!(plain.f1 < score.f1 - 0.2, "{plain:?} vs {score:?}");
+        assert!(
+            (found.rotation - turn).abs() < 1.5f64.to_radians(),
+            "{found:?}"
+        );
+        // Whole-pixel walls (three cells thick) leave the scale loose.
+        assert!((found.scale - 0.3).abs() < 0.02, "{found:?}");
+        let free = free_agreement(&reference, &map, &found);
+        assert!(free.precision > 0.8 && free.recall > 0.9, "{free:?}");
+        let unturned = Fit {
+            rotation: 0.0,
+            ..found
+        };
+        assert!(free_agreement(&reference, &map, &unturned).f1 < free.f1);
     }
 }

@@ -10,6 +10,8 @@
 //!   pairs, written and read back;
 //! - [`HeapGrid`]: a `cpm` map of run-time size on the heap, and
 //!   [`bounds`]: the map that a log needs, from its poses and beams;
+//! - [`noreturn`]: which readings mean "no return", decided from a log's
+//!   data; [`jumps`]: poses that jump farther than the robot could travel;
 //! - [`replay`]: a whole log mapped with one `cpm` `update_scan` per laser
 //!   scan, under [`replay::Settings`] (the library behind the `cpm-replay`
 //!   program);
@@ -39,13 +41,15 @@ pub mod bounds;
 pub mod carmen;
 pub mod eval;
 mod heap;
+pub mod jumps;
 mod lines;
 pub mod mapio;
+pub mod noreturn;
 pub mod replay;
 pub mod sim;
 pub mod sonarlog;
 
 pub use bounds::{Bounds, BoundsError};
 pub use heap::HeapGrid;
-pub use lines::{LineError, LineErrorKind, Policy, ReadError};
+pub use lines::{InputBreak, LineError, LineErrorKind, Policy, ReadError, maybe_gz};
 pub use mapio::Occupancy;

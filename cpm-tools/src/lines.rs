@@ -48,6 +48,12 @@ pub enum LineErrorKind {
     },
     /// A header line of a sonar log is malformed, missing or out of place.
     BadHeader(&'static str),
+    /// The input ends inside this line (no end of line after it) and what
+    /// it holds is not a whole record: a line cut off while it was written.
+    HalfWritten {
+        /// Fields on the line.
+        fields: usize,
+    },
 }
 
 impl fmt::Display for LineErrorKind {
@@ -65,6 +71,10 @@ impl fmt::Display for LineErrorKind {
                 write!(f, "reading {beam} is NaN, infinite or negative")
             }
             LineErrorKind::BadHeader(what) => write!(f, "bad header: {what}"),
+            LineErrorKind::HalfWritten { fields } => write!(
+                f,
+                "half-written: the input ends inside this line ({fields} fields, no end of line)"
+            ),
         }
     }
 }
@@ -86,15 +96,50 @@ impl fmt::Display for LineError {
 
 impl std::error::Error for LineError {}
 
+/// Where and why the input broke off after some of it was read: a `.gz`
+/// file cut short or corrupt, a disk error. Every line before `line` was
+/// read whole.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct InputBreak {
+    /// 1-based number of the line the input broke in (the line after the
+    /// last whole one when it broke between two lines).
+    pub line: usize,
+    /// Bytes of the log's text (after decompression) read before the
+    /// break: the offset at which the text stops.
+    pub byte: u64,
+    /// Whether the break cut a line in two (its first part was read as an
+    /// unterminated last line).
+    pub mid_line: bool,
+    /// The I/O error's kind (a truncated `.gz` is
+    /// [`io::ErrorKind::UnexpectedEof`]).
+    pub kind: io::ErrorKind,
+    /// The I/O error's message.
+    pub message: String,
+}
+
+impl fmt::Display for InputBreak {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let at = if self.mid_line { "inside" } else { "at the start of" };
+        write!(
+            f,
+            "the input breaks off {at} line {}, byte {} of the log's text: {}",
+            self.line, self.byte, self.message
+        )
+    }
+}
+
 /// Why a reader stopped: the input failed, or a line was bad under
 /// [`Policy::Stop`].
 #[derive(Debug)]
 #[non_exhaustive]
 pub enum ReadError {
-    /// Reading the input failed (including a corrupt `.gz` stream).
+    /// The input could not be opened or read at all.
     Io(io::Error),
     /// A bad line, under [`Policy::Stop`].
     Line(LineError),
+    /// The input broke off after some of it was read (a truncated or
+    /// corrupt `.gz`): what came before it was yielded, nothing after.
+    Broken(InputBreak),
 }
 
 impl fmt::Display for ReadError {
@@ -102,6 +147,7 @@ impl fmt::Display for ReadError {
         match self {
             ReadError::Io(e) => write!(f, "read error: {e}"),
             ReadError::Line(e) => e.fmt(f),
+            ReadError::Broken(b) => b.fmt(f),
         }
     }
 }
@@ -111,6 +157,7 @@ impl std::error::Error for ReadError {
         match self {
             ReadError::Io(e) => Some(e),
             ReadError::Line(e) => Some(e),
+            ReadError::Broken(_) => None,
         }
     }
 }
@@ -123,12 +170,21 @@ impl From<io::Error> for ReadError {
 
 /// A line-by-line reader that numbers the lines and never fails on bytes
 /// that are not UTF-8 (they become U+FFFD, which no number parses).
+///
+/// When the input breaks off (an I/O error after some bytes, a truncated
+/// `.gz`), the part of the line read before the break is returned first as
+/// an unterminated line, then the break as [`ReadError::Broken`], then
+/// the end: the same lines as a file cut cleanly at the break.
 #[derive(Debug)]
 pub(crate) struct Lines<R> {
     input: R,
     bytes: Vec<u8>,
     text: String,
     number: usize,
+    offset: u64,
+    unterminated: bool,
+    pending: Option<io::Error>,
+    ended: bool,
 }
 
 impl<R: BufRead> Lines<R> {
@@ -138,6 +194,10 @@ impl<R: BufRead> Lines<R> {
             bytes: Vec::new(),
             text: String::new(),
             number: 0,
+            offset: 0,
+            unterminated: false,
+            pending: None,
+            ended: false,
         }
     }
 
@@ -146,13 +206,57 @@ impl<R: BufRead> Lines<R> {
         self.number
     }
 
+    /// Whether the last line returned had no end of line (the input ended
+    /// or broke off inside it).
+    pub(crate) fn unterminated(&self) -> bool {
+        self.unterminated
+    }
+
+    fn broken(&mut self, e: &io::Error) -> ReadError {
+        self.ended = true;
+        ReadError::Broken(InputBreak {
+            line: if self.unterminated {
+                self.number
+            } else {
+                self.number + 1
+            },
+            byte: self.offset,
+            mid_line: self.unterminated,
+            kind: e.kind(),
+            message: e.to_string(),
+        })
+    }
+
     /// The next line without its end-of-line, or `None` at the end.
-    pub(crate) fn next_line(&mut self) -> io::Result<Option<(usize, &str)>> {
-        self.bytes.clear();
-        if self.input.read_until(b'\n', &mut self.bytes)? == 0 {
+    ///
+    /// # Errors
+    /// [`ReadError::Broken`] once, after the last bytes read before an I/O
+    /// error; then `None`.
+    pub(crate) fn next_line(&mut self) -> Result<Option<(usize, &str)>, ReadError> {
+        if let Some(e) = self.pending.take() {
+            return Err(self.broken(&e));
+        }
+        if self.ended {
             return Ok(None);
         }
+        self.bytes.clear();
+        match self.input.read_until(b'\n', &mut self.bytes) {
+            Ok(0) => {
+                self.ended = true;
+                return Ok(None);
+            }
+            Ok(_) => {}
+            Err(e) if self.bytes.is_empty() => {
+                self.unterminated = false;
+                return Err(self.broken(&e));
+            }
+            // The bytes before the error are the first part of a line:
+            // return them, the error next time.
+            Err(e) => self.pending = Some(e),
+        }
         self.number += 1;
+        self.offset += self.bytes.len() as u64;
+        self.unterminated = self.bytes.last() != Some(&b'\n');
         self.text.clear();
         self.text.push_str(&String::from_utf8_lossy(&self.bytes));
         Ok(Some((
@@ -243,15 +347,37 @@ impl<'a> Fields<'a> {
 }
 
 /// Open a file for streaming, through a gzip decoder if it starts with the
-/// gzip magic bytes (whatever its name).
+/// gzip magic bytes (whatever its name). The error names the path.
 pub(crate) fn open_maybe_gz(path: &std::path::Path) -> io::Result<Box<dyn BufRead + Send>> {
-    let mut file = io::BufReader::new(std::fs::File::open(path)?);
-    let gz = file.fill_buf()?.starts_with(&[0x1f, 0x8b]);
+    let named = |e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", path.display()));
+    let file = io::BufReader::new(std::fs::File::open(path).map_err(named)?);
+    maybe_gz(file).map_err(named)
+}
+
+/// `input` as text: through a gzip decoder if it starts with the gzip magic
+/// bytes, as it is otherwise. A `.gz` cut short or corrupt reads as the text
+/// before the damage, then an I/O error (which the log readers report as
+/// [`ReadError::Broken`]).
+///
+/// # Errors
+/// The error of the first read.
+///
+/// # Examples
+/// ```
+/// use std::io::BufRead;
+/// let mut r = cpm_tools::maybe_gz(&b"FLASER 1 2\n"[..])?;
+/// let mut line = String::new();
+/// r.read_line(&mut line)?;
+/// assert_eq!(line, "FLASER 1 2\n");
+/// # Ok::<(), std::io::Error>(())
+/// ```
+pub fn maybe_gz<R: BufRead + Send + 'static>(mut input: R) -> io::Result<Box<dyn BufRead + Send>> {
+    let gz = input.fill_buf()?.starts_with(&[0x1f, 0x8b]);
     Ok(if gz {
         Box::new(io::BufReader::new(flate2::bufread::MultiGzDecoder::new(
-            file,
+            input,
         )))
     } else {
-        Box::new(file)
+        Box::new(input)
     })
 }

@@ -95,6 +95,9 @@ pub struct Reader<R> {
     pending: Option<(usize, String)>,
     policy: Policy,
     skipped: usize,
+    record: bool,
+    recorded: Vec<LineError>,
+    line: usize,
     done: bool,
 }
 
@@ -195,8 +198,29 @@ impl<R: BufRead> Reader<R> {
             pending,
             policy: Policy::Stop,
             skipped: 0,
+            record: false,
+            recorded: Vec::new(),
+            line: 0,
             done: false,
         })
+    }
+
+    /// The same reader, keeping each bad line it skips for
+    /// [`Reader::drain_skipped`].
+    pub fn record_skipped(mut self, on: bool) -> Self {
+        self.record = on;
+        self
+    }
+
+    /// The bad lines skipped since the last call (with
+    /// [`Reader::record_skipped`]).
+    pub fn drain_skipped(&mut self) -> std::vec::Drain<'_, LineError> {
+        self.recorded.drain(..)
+    }
+
+    /// The line number of the last frame yielded.
+    pub fn line(&self) -> usize {
+        self.line
     }
 
     /// The same reader with another policy for bad data lines.
@@ -260,22 +284,40 @@ impl<R: BufRead> Iterator for Reader<R> {
                     }
                     Err(e) => {
                         self.done = true;
-                        return Some(Err(ReadError::Io(e)));
+                        return Some(Err(e));
                     }
                 },
             };
             if is_blank(&text) {
                 continue;
             }
-            match self.parse(&text) {
-                Ok(frame) => return Some(Ok(frame)),
+            // A frame line's last field is a reading: a line the input ends
+            // inside may have lost digits of it, so it is never a frame.
+            let parsed = if self.lines.unterminated() && self.lines.number() == number {
+                Err(LineErrorKind::HalfWritten {
+                    fields: text.split_ascii_whitespace().count(),
+                })
+            } else {
+                self.parse(&text)
+            };
+            match parsed {
+                Ok(frame) => {
+                    self.line = number;
+                    return Some(Ok(frame));
+                }
                 Err(kind)
                     if self.policy == Policy::Skip
                         && !matches!(kind, LineErrorKind::BadHeader(_)) =>
                 {
                     self.skipped += 1;
+                    if self.record {
+                        let kind =
+                            crate::carmen::half_written(self.lines.unterminated(), &text, kind);
+                        self.recorded.push(LineError { line: number, kind });
+                    }
                 }
                 Err(kind) => {
+                    let kind = crate::carmen::half_written(self.lines.unterminated(), &text, kind);
                     self.done = true;
                     return Some(Err(ReadError::Line(LineError { line: number, kind })));
                 }
