@@ -70,7 +70,10 @@
 //! # Bad lines and bad beams
 //!
 //! A truncated line, a non-numeric field, a beam count that does not match
-//! the line (or the first scan of the log), or a NaN or infinite pose give a
+//! the line (or the laser's, [`Options::beams`]: by default the first scan's;
+//! [`crate::replay`] passes the log's most common count, so that one bad
+//! first line cannot reject every scan after it), or a NaN or infinite pose
+//! give a
 //! [`LineError`] with the line's number. Under [`Policy::Skip`] the reader
 //! counts it ([`Reader::skipped`]; [`Reader::record_skipped`] keeps each one
 //! for [`Reader::drain_skipped`]) and goes on; under [`Policy::Stop`] it
@@ -79,7 +82,9 @@
 //! A last line without an end of line is read like any other (a record
 //! cut off inside its last field, CARMEN's unused logger timestamp, still
 //! reads right; cut anywhere else it has too few fields): if it does not
-//! parse, its error is [`LineErrorKind::HalfWritten`]. An input that breaks
+//! parse, its error is [`LineErrorKind::HalfWritten`], and it is skipped
+//! under either policy (it is what a break leaves, not a bad record). An
+//! input that breaks
 //! off (a truncated `.gz`) yields the lines before the break, then
 //! [`ReadError::Broken`] with the line and byte offset, then ends: the same
 //! scans as the file cut cleanly at the break.
@@ -146,6 +151,18 @@ pub enum BadBeams {
     RejectLine,
 }
 
+/// Which beam count a scan must have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BeamCount {
+    /// The first scan's: a later scan with another count is a bad line.
+    #[default]
+    First,
+    /// Exactly this many (the log's usual count, found by a first pass).
+    Exactly(usize),
+    /// Any count up to [`MAX_BEAMS`] (for a first pass that counts them).
+    Any,
+}
+
 /// Reader settings.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Options {
@@ -156,6 +173,8 @@ pub struct Options {
     pub flaser_angles: FlaserAngles,
     /// What a bad reading does.
     pub bad_beams: BadBeams,
+    /// Which beam count a scan must have.
+    pub beams: BeamCount,
     /// Which readings are no return, decided for the whole log
     /// ([`crate::noreturn::decide`]); overrides `max_reading` and the log's
     /// own limits. `None`: one line at a time (see the module docs).
@@ -195,7 +214,9 @@ impl Scan {
     /// Whether beam `i` saw nothing (its reading is at or above the maximum
     /// reading); `false` for a beam that does not exist or is bad.
     pub fn is_no_return(&self, i: usize) -> bool {
-        self.ranges.get(i).is_some_and(|&r| self.rule().is_no_return(r))
+        self.ranges
+            .get(i)
+            .is_some_and(|&r| self.rule().is_no_return(r))
     }
 
     /// The scan's no-return rule.
@@ -409,7 +430,12 @@ impl<R: BufRead> Reader<R> {
                 expected: self.beams.unwrap_or(MAX_BEAMS),
             });
         }
-        match self.beams {
+        let expected = match self.options.beams {
+            BeamCount::First => self.beams,
+            BeamCount::Exactly(e) => Some(e),
+            BeamCount::Any => None,
+        };
+        match expected {
             Some(expected) if expected != n => Err(LineErrorKind::BeamCount { got: n, expected }),
             _ => Ok(()),
         }
@@ -550,10 +576,13 @@ impl<R: BufRead> Iterator for Reader<R> {
                     return Some(Err(e));
                 }
             };
+            let last = self.lines.unterminated();
             match self.parse(&text) {
                 Ok(Some(scan)) => return Some(Ok(scan)),
                 Ok(None) => {}
-                Err(kind) => match self.policy {
+                // A half-written last line is the debris of a break, not a
+                // bad record: skipped and listed under either policy.
+                Err(kind) => match if last { Policy::Skip } else { self.policy } {
                     Policy::Skip => {
                         self.skipped += 1;
                         if self.record {

@@ -653,7 +653,9 @@ fn best_shift(ours: &[f64; 90], theirs: &[f64; 90]) -> f64 {
     let mut best = (0usize, f64::MIN);
     for shift in 0..90 {
         let c: f64 = (0..90)
-            .map(|i| a.get(i).copied().unwrap_or(0.0) * b.get((i + shift) % 90).copied().unwrap_or(0.0))
+            .map(|i| {
+                a.get(i).copied().unwrap_or(0.0) * b.get((i + shift) % 90).copied().unwrap_or(0.0)
+            })
             .sum();
         if c > best.1 {
             best = (shift, c);

@@ -226,7 +226,10 @@ impl PoseScreen {
         if let Some(p) = &self.pending
             && self.consistent(p.last, at).0
         {
-            let mut p = self.pending.take().unwrap_or_else(|| Run::new(line, at, None));
+            let mut p = self
+                .pending
+                .take()
+                .unwrap_or_else(|| Run::new(line, at, None));
             p.push(line, at, confirm);
             if p.len >= confirm {
                 // A real move. What came before it stays unless it was a

@@ -119,7 +119,11 @@ pub struct InputBreak {
 
 impl fmt::Display for InputBreak {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let at = if self.mid_line { "inside" } else { "at the start of" };
+        let at = if self.mid_line {
+            "inside"
+        } else {
+            "at the start of"
+        };
         write!(
             f,
             "the input breaks off {at} line {}, byte {} of the log's text: {}",

@@ -240,7 +240,9 @@ impl fmt::Display for Decision {
                 "readings at or above {} m (--max-reading)",
                 self.rule.at_or_above
             ),
-            (Basis::Code, Some(c)) => format!("readings of exactly {c} m (a code found in the data)"),
+            (Basis::Code, Some(c)) => {
+                format!("readings of exactly {c} m (a code found in the data)")
+            }
             (Basis::Code, None) => format!(
                 "readings at or above {} m (a code found in the data, nothing above it)",
                 self.rule.at_or_above
@@ -336,9 +338,8 @@ pub fn decide(census: &Census, declared: Option<Declared>, user: Option<f32>) ->
     }
     let below = |x: f32| values.partition_point(|&(v, _)| v < x);
     let above = |x: f32| values.partition_point(|&(v, _)| v <= x);
-    let sum = |a: usize, b: usize| {
-        cum.get(b).copied().unwrap_or(0) - cum.get(a).copied().unwrap_or(0)
-    };
+    let sum =
+        |a: usize, b: usize| cum.get(b).copied().unwrap_or(0) - cum.get(a).copied().unwrap_or(0);
     let min_count = CODE_MIN_READINGS.max(total * CODE_MIN_PER_MILLE / 1000);
     let mut code = None;
     for &(v, c) in values.iter().rev() {
@@ -398,7 +399,11 @@ pub fn decide(census: &Census, declared: Option<Declared>, user: Option<f32>) ->
                 ));
             }
         }
-        let code = if rule.code.is_some() { rule.code } else { Some(c) };
+        let code = if rule.code.is_some() {
+            rule.code
+        } else {
+            Some(c)
+        };
         return finish(rule, Basis::Code, code, warnings);
     }
 
@@ -456,15 +461,19 @@ mod tests {
         spread(&mut c, 3000);
         let d = decide(&c, None, None);
         assert_eq!(d.rule, NoReturnRule::at_or_above(81.91));
-        assert_eq!((d.basis, d.code, d.no_return_readings), (Basis::Code, Some(81.91), 50));
+        assert_eq!(
+            (d.basis, d.code, d.no_return_readings),
+            (Basis::Code, Some(81.91), 50)
+        );
         assert!((d.longest_echo.unwrap() - 30.49).abs() < 1e-3);
         assert!(d.warnings.is_empty(), "{:?}", d.warnings);
         // The user's value wins.
         let d = decide(&c, None, Some(20.0));
-        assert_eq!((d.basis, d.rule), (Basis::User, NoReturnRule::at_or_above(20.0)));
-        let at_or_above = (0..3000)
-            .filter(|&k| 0.5 + 0.01 * k as f32 >= 20.0)
-            .count() as u64;
+        assert_eq!(
+            (d.basis, d.rule),
+            (Basis::User, NoReturnRule::at_or_above(20.0))
+        );
+        let at_or_above = (0..3000).filter(|&k| 0.5 + 0.01 * k as f32 >= 20.0).count() as u64;
         assert_eq!(d.no_return_readings, at_or_above + 50);
     }
 
@@ -535,7 +544,13 @@ mod tests {
 
     #[test]
     fn bad_readings_are_not_counted() {
-        let c = census(&[(f32::NAN, 3), (-1.0, 3), (f32::INFINITY, 3), (-0.0, 1), (0.0, 1)]);
+        let c = census(&[
+            (f32::NAN, 3),
+            (-1.0, 3),
+            (f32::INFINITY, 3),
+            (-0.0, 1),
+            (0.0, 1),
+        ]);
         assert_eq!((c.total(), c.distinct(), c.count(0.0)), (2, 1, 2));
     }
 }

@@ -306,7 +306,8 @@ impl<R: BufRead> Iterator for Reader<R> {
                     return Some(Ok(frame));
                 }
                 Err(kind)
-                    if self.policy == Policy::Skip
+                    if (self.policy == Policy::Skip
+                        || matches!(kind, LineErrorKind::HalfWritten { .. }))
                         && !matches!(kind, LineErrorKind::BadHeader(_)) =>
                 {
                     self.skipped += 1;

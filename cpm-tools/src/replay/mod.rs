@@ -105,11 +105,11 @@ mod settings;
 mod sweeps;
 mod walls;
 
-pub use report::{Report, ReplayError, SkipReason, Skipped};
+pub use report::{ReplayError, Report, SkipReason, Skipped};
 pub use settings::Settings;
 pub use sweeps::{LogKind, Sweep, Sweeps, detect};
-pub use walls::WallsKept;
 use walls::EverOccupied;
+pub use walls::WallsKept;
 
 /// Most lines [`Report::skipped`] lists (about 40 MB); the rest are only
 /// counted ([`Report::skipped_total`]).
@@ -244,15 +244,13 @@ pub fn run_with_cells<C: Cell>(
 
     // Pass 1: the survey.
     let survey = survey(path, kind, options)?;
-    let no_return = (kind == LogKind::Carmen).then(|| {
-        noreturn::decide(
-            &survey.census,
-            survey.declared,
-            options.carmen.max_reading,
-        )
-    });
+    let no_return = (kind == LogKind::Carmen)
+        .then(|| noreturn::decide(&survey.census, survey.declared, options.carmen.max_reading));
     let mut options = *options;
     options.carmen.no_return = no_return.as_ref().map(|d| d.rule);
+    if let Some(n) = survey.beams {
+        options.carmen.beams = carmen::BeamCount::Exactly(n);
+    }
     let options = &options;
     let skip: HashSet<usize> = survey.jumps.iter().map(|j| j.line).collect();
     let kept = |s: &Result<Sweep, ReadError>| s.as_ref().map_or(true, |s| !skip.contains(&s.line));
@@ -479,6 +477,7 @@ struct Survey {
     census: Census,
     declared: Option<noreturn::Declared>,
     jumps: Vec<crate::jumps::Jump>,
+    beams: Option<usize>,
     skipped: Vec<Skipped>,
     skipped_unlisted: usize,
     bad_lines: usize,
@@ -491,6 +490,12 @@ fn survey(path: &Path, kind: LogKind, options: &Options) -> Result<Survey, Repla
     let mut options = *options;
     // Every reading as read: the census decides what no return is.
     options.carmen.no_return = Some(NoReturnRule::at_or_above(f32::INFINITY));
+    // Every beam count, counted: the most common one is the laser's.
+    let first_only = options.carmen.beams == carmen::BeamCount::First;
+    if first_only {
+        options.carmen.beams = carmen::BeamCount::Any;
+    }
+    let mut counts: std::collections::HashMap<usize, Vec<usize>> = Default::default();
     let mut sweeps = Sweeps::open(path, kind, &options, true)?;
     let mut census = Census::new();
     let mut screen = PoseScreen::new(options.jumps);
@@ -518,6 +523,12 @@ fn survey(path: &Path, kind: LogKind, options: &Options) -> Result<Survey, Repla
             }
             Some(Err(e)) => return Err(e.into()),
         };
+        if first_only && kind == LogKind::Carmen {
+            counts
+                .entry(sweep.readings.len())
+                .or_default()
+                .push(sweep.line);
+        }
         for m in &sweep.readings {
             if let Measurement::Range(r) = *m {
                 census.add(r);
@@ -530,13 +541,42 @@ fn survey(path: &Path, kind: LogKind, options: &Options) -> Result<Survey, Repla
             sweep.timestamp,
         );
     }
+    // The laser's beam count: the most common (the smaller on a tie); the
+    // scans of other counts are bad lines.
+    let beams = counts
+        .iter()
+        .max_by_key(|(n, lines)| (lines.len(), std::cmp::Reverse(**n)))
+        .map(|(n, _)| *n);
+    let mut bad_lines = sweeps.skipped();
+    let mut jumps = screen.finish();
+    if let Some(expected) = beams {
+        let mut wrong: Vec<(usize, usize)> = counts
+            .iter()
+            .filter(|(n, _)| **n != expected)
+            .flat_map(|(n, lines)| lines.iter().map(|&l| (l, *n)))
+            .collect();
+        wrong.sort_unstable();
+        bad_lines += wrong.len();
+        jumps.retain(|j| wrong.binary_search_by_key(&j.line, |w| w.0).is_err());
+        for (line, got) in wrong {
+            if skipped.len() < MAX_LISTED {
+                skipped.push(Skipped {
+                    line,
+                    reason: SkipReason::Bad(crate::LineErrorKind::BeamCount { got, expected }),
+                });
+            } else {
+                unlisted += 1;
+            }
+        }
+    }
     Ok(Survey {
         census,
         declared: sweeps.declared(),
-        jumps: screen.finish(),
+        jumps,
+        beams,
         skipped,
         skipped_unlisted: unlisted,
-        bad_lines: sweeps.skipped(),
+        bad_lines,
         input_break,
     })
 }
@@ -609,4 +649,3 @@ mod tests {
         assert_eq!(reach(Measurement::Skip, 30.0, NoEcho::FreeToRange), 0.0);
     }
 }
-

@@ -163,4 +163,3 @@ impl From<ReadError> for ReplayError {
         ReplayError::Read(e)
     }
 }
-

@@ -118,4 +118,3 @@ impl Default for Settings {
         Settings::recommended_laser()
     }
 }
-

@@ -102,7 +102,6 @@ impl EverOccupied {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -63,7 +63,9 @@ fn parse_speed(s: &str) -> Result<f64, String> {
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(format!("the maximum speed must be positive (or inf), got {s}"))
+        Err(format!(
+            "the maximum speed must be positive (or inf), got {s}"
+        ))
     }
 }
 
@@ -105,8 +107,8 @@ offset, and prints occupied-cell and free-space agreement; it warns when
 the best placement found scores too low to mean anything.
 
 Exit status: 0 the map was written; 1 an error (nothing written, the
-message names the file); 2 under --strict, the map was written but the
-input broke off or scans were skipped for pose jumps.";
+message names the file); 2 a bad command line; 3 under --strict, the map
+was written but the input broke off or scans were skipped for pose jumps.";
 
 /// Replay a CARMEN laser log or a cpm sonar log (told apart by content,
 /// .gz read transparently) into a cpm occupancy map.
@@ -170,7 +172,7 @@ pub struct Args {
     /// skipping that beam only.
     #[arg(long, help_heading = "Input (CARMEN)")]
     pub reject_bad_beams: bool,
-    /// Stop at the first bad line (an error, no map); exit with status 2
+    /// Stop at the first bad line (an error, no map); exit with status 3
     /// after writing the map if the input broke off or poses jumped.
     #[arg(long, help_heading = "Damaged logs")]
     pub strict: bool,
@@ -188,7 +190,12 @@ pub struct Args {
     #[arg(long, value_name = "CELLS", default_value_t = cpm_tools::bounds::MAX_SIDE, help_heading = "Damaged logs")]
     pub max_side: usize,
     /// How many skipped lines the summary lists.
-    #[arg(long, value_name = "N", default_value_t = 10, help_heading = "Damaged logs")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 10,
+        help_heading = "Damaged logs"
+    )]
     pub list: usize,
     /// List every skipped line with its reason.
     #[arg(long, short, help_heading = "Damaged logs")]
@@ -241,7 +248,7 @@ impl Args {
             } else {
                 BadBeams::Skip
             },
-            no_return: None,
+            ..carmen::Options::default()
         }
     }
 

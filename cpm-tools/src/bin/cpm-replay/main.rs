@@ -24,7 +24,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use args::Args;
 
 /// The map was written, but `--strict` asked for a failure on damage.
-const EXIT_DAMAGED: u8 = 2;
+/// (Not 2: that is clap's status for a bad command line.)
+const EXIT_DAMAGED: u8 = 3;
 
 fn main() -> ExitCode {
     match run(Args::parse()) {
@@ -82,7 +83,11 @@ fn run(args: Args) -> Result<ExitCode, String> {
     summary::print(&args, &report);
     if let Some(file) = &args.skipped_lines {
         summary::write_skipped(file, &report)?;
-        println!("wrote: {} ({} skipped lines)", file.display(), report.skipped.len());
+        println!(
+            "wrote: {} ({} skipped lines)",
+            file.display(),
+            report.skipped.len()
+        );
     }
     println!("wrote: {}", png.display());
     println!("wrote: {}", pgm.display());
