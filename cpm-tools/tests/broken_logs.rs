@@ -45,10 +45,14 @@ fn shared_prefix(name: &str) -> Option<String> {
     Some(out)
 }
 
+/// A fresh path in this test process's directory (tests run in parallel:
+/// every call gets its own name).
 fn temp(name: &str) -> PathBuf {
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let dir = std::env::temp_dir().join(format!("cpm-broken-logs-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    dir.join(format!("{k}-{name}"))
 }
 
 fn gzip(bytes: &[u8]) -> Vec<u8> {
@@ -542,5 +546,7 @@ fn the_program_says_where_it_stopped() {
     ] {
         assert!(help.contains(flag), "--help lacks {flag}");
     }
-    std::fs::remove_dir_all(log.parent().unwrap()).ok();
+    std::fs::remove_file(&log).ok();
+    std::fs::remove_file(&list).ok();
+    std::fs::remove_dir_all(&out).ok();
 }

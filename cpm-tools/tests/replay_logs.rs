@@ -59,6 +59,7 @@ fn placement(name: &str) -> Fit {
         scale,
         offset_x,
         offset_y,
+        rotation: 0.0,
     }
 }
 
