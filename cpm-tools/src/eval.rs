@@ -684,7 +684,7 @@ fn fit_points(
         .map(|(u, v)| (u as f64 + 0.5, v as f64 + 0.5))
         .collect();
     let [u0, v0, u1, v1] = robust_box(&ref_occupied).ok_or(EvalError::NothingToAlign)?;
-    let [x0, y0, x1, y1] = robust_box(&occupied).ok_or(EvalError::NothingToAlign)?;
+    let [x0, y0, x1, y1] = robust_box(occupied).ok_or(EvalError::NothingToAlign)?;
     if u1 <= u0 || v1 <= v0 || x1 <= x0 || y1 <= y0 {
         return Err(EvalError::NothingToAlign);
     }
@@ -703,7 +703,7 @@ fn fit_points(
     for k in -20..=20 {
         let s = guess * (1.0 + 0.01 * f64::from(k));
         let base = centre(s);
-        let px = project(&occupied, &base);
+        let px = project(occupied, &base);
         let near = Raster::dilated(&px);
         for du in -SHIFT..=SHIFT {
             for dv in -SHIFT..=SHIFT {

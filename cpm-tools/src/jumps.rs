@@ -122,6 +122,7 @@ struct Run {
     /// Line numbers, at most `confirm` of them.
     lines: Vec<usize>,
     len: usize,
+    last_line: usize,
     last: (f64, f64, f64),
     /// The jump that started it: from which line, how far, how far allowed.
     from: Option<(usize, f64, f64)>,
@@ -132,6 +133,7 @@ impl Run {
         Run {
             lines: vec![line],
             len: 1,
+            last_line: line,
             last: at,
             from,
         }
@@ -142,6 +144,7 @@ impl Run {
             self.lines.push(line);
         }
         self.len += 1;
+        self.last_line = line;
         self.last = at;
     }
 }
@@ -221,7 +224,7 @@ impl PoseScreen {
             }
             return;
         }
-        let main_last_line = main.lines.last().copied().unwrap_or(0);
+        let main_last_line = main.last_line;
         let main_len = main.len;
         if let Some(p) = &self.pending
             && self.consistent(p.last, at).0
@@ -251,7 +254,6 @@ impl PoseScreen {
         if let Some(p) = self.pending.take() {
             self.drop_run(&p, None);
         }
-        let _ = main_last_line;
         self.pending = Some(Run::new(line, at, Some((main_last_line, d, allowed))));
     }
 

@@ -310,6 +310,9 @@ fn a_pose_outlier_is_skipped_and_sizes_nothing() {
             j.distance > 1900.0 && j.distance > j.allowed,
             "{which}: {j:?}"
         );
+        if pick > 0 {
+            assert_eq!(j.from_line, scans[pick - 1] + 1, "{which}: {j:?}");
+        }
         let s = r.skipped.iter().find(|s| s.line == i + 1).expect("listed");
         assert!(s.to_string().contains("pose jump"), "{s}");
         assert_eq!(r.scans + 1, SCANS, "{which}");
