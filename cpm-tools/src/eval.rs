@@ -58,11 +58,13 @@
 //!    and for the picture; the circular cross-correlation's peak is the
 //!    rotation modulo 90°;
 //! 2. the four rotations it leaves (`+ k · 90°`) each get [`fit`]'s scale
-//!    and offset search; the best is kept;
-//! 3. the rotation is refined by ±1° in 0.25° steps, each with step 3's
-//!    fine scale and offset search.
+//!    and offset search on every fourth scale (11 of 41); the best gets
+//!    the full search;
+//! 3. the rotation is refined by ±1° in 0.25° steps about the map's centre,
+//!    each with a small scale and offset search (±0.25 %, ±½ pixel), the
+//!    best with step 3's full one.
 //!
-//! It costs about four times [`fit`]. Buildings whose walls share no
+//! It costs about twice [`fit`]. Buildings whose walls share no
 //! dominant direction give a flat histogram; the four candidates still
 //! cover their quarter-turns, and a rotation between them is missed: a low
 //! F1 after [`fit_rotated`] says the placement was not found, not that the
@@ -524,7 +526,7 @@ pub fn fit<M: Occupancy + ?Sized>(
     map: &M,
 ) -> Result<(Fit, Score), EvalError> {
     let occupied = cells(map, |c| c == Class::Occupied);
-    fit_points(reference, &Target::new(reference), &occupied, 0.0)
+    fit_points(reference, &Target::new(reference), &occupied, 0.0, 1)
 }
 
 /// [`fit`] at a given rotation (radians).
@@ -537,7 +539,7 @@ pub fn fit_at<M: Occupancy + ?Sized>(
     rotation: f64,
 ) -> Result<(Fit, Score), EvalError> {
     let occupied = cells(map, |c| c == Class::Occupied);
-    fit_points(reference, &Target::new(reference), &occupied, rotation)
+    fit_points(reference, &Target::new(reference), &occupied, rotation, 1)
 }
 
 /// [`fit`] over rotations too (see the module docs).
@@ -559,28 +561,40 @@ pub fn fit_rotated<M: Occupancy + ?Sized>(
         .collect();
     let theirs = orientations(&ref_pts, 1.0);
     let base = best_shift(&ours, &theirs).to_radians();
+    // The quarter-turns compared on every fourth scale, the best one
+    // searched in full.
     let mut best: Option<(Fit, Score)> = None;
     for k in 0..4 {
         let angle = base + f64::from(k) * std::f64::consts::FRAC_PI_2;
-        let found = fit_points(reference, &target, &occupied, angle)?;
+        let found = fit_points(reference, &target, &occupied, angle, 4)?;
         if best.as_ref().is_none_or(|b| better(&found.1, &b.1)) {
             best = Some(found);
         }
     }
-    let (coarse, mut top) = best.ok_or(EvalError::NothingToAlign)?;
+    let turn = best.ok_or(EvalError::NothingToAlign)?.0.rotation;
+    let (coarse, mut top) = fit_points(reference, &target, &occupied, turn, 1)?;
     let mut top_fit = coarse;
+    // A turn by δ about the map's centre `c` moves it by R(a + δ)c − R(a)c:
+    // the offset follows, so that a small search around it suffices.
+    let [x0, y0, x1, y1] = robust_box(&occupied).ok_or(EvalError::NothingToAlign)?;
+    let c = [(0.5 * (x0 + x1), 0.5 * (y0 + y1))];
+    let at = |a: f64| rotate(&c, a).first().copied().unwrap_or((0.0, 0.0));
+    let c0 = at(coarse.rotation);
     for k in -4..=4 {
         if k == 0 {
             continue;
         }
         let angle = coarse.rotation + (0.25 * f64::from(k)).to_radians();
         let turned = rotate(&occupied, angle);
+        let ck = at(angle);
         let start = Fit {
+            offset_x: coarse.offset_x + (ck.0 - c0.0),
+            offset_y: coarse.offset_y + (ck.1 - c0.1),
             rotation: 0.0,
             ..coarse
         };
         let here = score_pixels(&target, &project(&turned, &start));
-        let (f, sc) = refine(&target, &turned, (start, here));
+        let (f, sc) = refine(&target, &turned, (start, here), 1, 2);
         if better(&sc, &top) {
             top = sc;
             top_fit = Fit {
@@ -588,6 +602,19 @@ pub fn fit_rotated<M: Occupancy + ?Sized>(
                 ..f
             };
         }
+    }
+    if top_fit.rotation != coarse.rotation {
+        let turned = rotate(&occupied, top_fit.rotation);
+        let start = Fit {
+            rotation: 0.0,
+            ..top_fit
+        };
+        let (f, sc) = refine(&target, &turned, (start, top), 4, 4);
+        top_fit = Fit {
+            rotation: top_fit.rotation,
+            ..f
+        };
+        top = sc;
     }
     Ok((top_fit, top))
 }
@@ -665,12 +692,13 @@ fn best_shift(ours: &[f64; 90], theirs: &[f64; 90]) -> f64 {
 }
 
 /// [`fit`]'s search on world points turned by `rotation` (the returned
-/// [`Fit`] carries it).
+/// [`Fit`] carries it), on every `stride`-th coarse scale.
 fn fit_points(
     reference: &Reference,
     target: &Target,
     occupied: &[(f64, f64)],
     rotation: f64,
+    stride: usize,
 ) -> Result<(Fit, Score), EvalError> {
     let turned;
     let occupied = if rotation == 0.0 {
@@ -700,7 +728,7 @@ fn fit_points(
     // Step 2: coarse scales, integer shifts.
     const SHIFT: i64 = 12;
     let mut best = (centre(guess), Score::default());
-    for k in -20..=20 {
+    for k in (-20..=20).step_by(stride.max(1)) {
         let s = guess * (1.0 + 0.01 * f64::from(k));
         let base = centre(s);
         let px = project(occupied, &base);
@@ -724,26 +752,33 @@ fn fit_points(
     }
 
     // Step 3: fine scale and sub-pixel offset, maximising F1.
-    let (f, sc) = refine(target, occupied, best);
+    let (f, sc) = refine(target, occupied, best, 4, 4);
     Ok((Fit { rotation, ..f }, sc))
 }
 
 /// Step 3 of the search around `start` (points already turned, rotation
-/// 0), keeping `start` unless a fit scores better.
-fn refine(target: &Target, occupied: &[(f64, f64)], start: (Fit, Score)) -> (Fit, Score) {
+/// 0): scales within ±`scales` steps of 0.25 %, offsets within ±`shifts`
+/// quarter-pixels; `start` is kept unless a fit scores better.
+fn refine(
+    target: &Target,
+    occupied: &[(f64, f64)],
+    start: (Fit, Score),
+    scales: i32,
+    shifts: i32,
+) -> (Fit, Score) {
     let coarse = start.0;
     let Some([x0, y0, x1, y1]) = robust_box(occupied) else {
         return start;
     };
     let mut top = start;
-    for k in -4..=4 {
+    for k in -scales..=scales {
         let s = coarse.scale * (1.0 + 0.0025 * f64::from(k));
         // Keep the map's centre where the coarse fit put it.
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
         let cu = (cx - coarse.offset_x) / coarse.scale;
         let cv = (coarse.offset_y - cy) / coarse.scale;
-        for i in -4..=4 {
-            for j in -4..=4 {
+        for i in -shifts..=shifts {
+            for j in -shifts..=shifts {
                 let f = Fit {
                     scale: s,
                     offset_x: cx - (cu + 0.25 * f64::from(i)) * s,
