@@ -29,7 +29,10 @@
 //! [`LineErrorKind::BadHeader`]. Header errors end the reader whatever the
 //! policy. Data lines with too few or too many fields, a non-number, a
 //! NaN/infinite pose or a bad reading give a [`LineError`] that the
-//! [`Policy`] skips or stops at, as in [`crate::carmen`].
+//! [`Policy`] skips or stops at, as in [`crate::carmen`]. A last data line
+//! without an end of line is never a frame (its last reading may have lost
+//! digits): it is a [`LineErrorKind::HalfWritten`], skipped under either
+//! policy; an input that breaks off yields [`ReadError::Broken`].
 //!
 //! # Examples
 //! ```

@@ -61,14 +61,14 @@ pub struct Report<C: Cell = f32> {
     /// Beams with an echo within the mapped range.
     pub echoes: usize,
     /// Beams whose whole cone was mapped free (a "no return" under
-    /// [`NoEcho::FreeToRange`], or a reading beyond the mapped range).
+    /// [`cpm::NoEcho::FreeToRange`], or a reading beyond the mapped range).
     pub free_beams: usize,
     /// "No return" beams mapped free up to a shorter range.
     pub free_up_to_beams: usize,
-    /// "No return" beams left out ([`NoEcho::Ignore`]).
+    /// "No return" beams left out ([`cpm::NoEcho::Ignore`]).
     pub ignored_no_return: usize,
     /// Bad beams (NaN, infinite or negative in the log), each
-    /// [`Measurement::Skip`]: that beam changed nothing.
+    /// [`cpm::Measurement::Skip`]: that beam changed nothing.
     pub bad_beams: usize,
     /// Beams below the minimum range, ignored.
     pub below_min_range: usize,
@@ -124,7 +124,7 @@ impl Report {
 #[derive(Debug)]
 #[non_exhaustive]
 pub enum ReplayError {
-    /// Reading the log failed (or a bad line under [`Policy::Stop`]).
+    /// Reading the log failed (or a bad line under [`crate::Policy::Stop`]).
     Read(ReadError),
     /// The map could not be sized.
     Bounds(BoundsError),

@@ -22,7 +22,7 @@ pub struct Settings {
     pub certainty_floor: Option<f32>,
     /// The map's bounds.
     pub clamp: Clamp,
-    /// The pattern's oversampling factor `K` ([`PatternSpec::oversample`]:
+    /// The pattern's oversampling factor `K` ([`cpm::PatternSpec::oversample`]:
     /// 1 is the paper's SOP, a larger `K` places the cone more exactly at
     /// `K²` times the table's memory).
     pub oversample: u32,

@@ -1,5 +1,5 @@
 //! The command line: flags, grouped by what they touch, and their
-//! conversion to [`replay::Options`]. Flags of one input format are in that
+//! conversion to [`Options`]. Flags of one input format are in that
 //! format's group; a further format adds its group and one arm in
 //! [`Args::options`].
 
