@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use cpm_tools::noreturn::Basis;
 use cpm_tools::replay::{self, Options, ReplayError, Report, SkipReason};
-use cpm_tools::{BoundsError, LineErrorKind, Policy};
+use cpm_tools::{BoundsError, LineErrorKind, Policy, ReadError};
 use flate2::{Compression, write::GzEncoder};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -140,6 +140,13 @@ fn a_truncated_gz_maps_everything_before_the_break() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let whole = replay_text("whole.log", &text);
     assert!(whole.input_break.is_none());
+    // Cut before the first scan: an error that says where.
+    match replay_bytes("head.log.gz", &gz[..12], &options()) {
+        Err(ReplayError::Read(ReadError::Broken(b))) => {
+            assert_eq!((b.line, b.byte), (1, 0), "{b}")
+        }
+        other => panic!("{:?}", other.map(|r| r.scans)),
+    }
     for _ in 0..3 {
         let cut = rng.random_range(gz.len() / 5..gz.len() - 20);
         let broken = &gz[..cut];

@@ -122,7 +122,9 @@ pub struct Options {
     pub settings: Settings,
     /// Readings below this are ignored, metres.
     pub min_range: f32,
-    /// Map only the first this many scans.
+    /// Map only the first this many scans (of those kept; the survey, and
+    /// so the no-return decision and the list of bad lines, covers the
+    /// whole log).
     pub limit: Option<usize>,
     /// What to do with bad lines.
     pub policy: Policy,
@@ -277,7 +279,13 @@ pub fn run_with_cells<C: Cell>(
         }
         total += 1;
     }
-    let (aperture, max_reading) = first.ok_or(ReplayError::NoScans)?;
+    let Some((aperture, max_reading)) = first else {
+        // A log that breaks off before its first scan says where.
+        return Err(match survey.input_break {
+            Some(b) => ReplayError::Read(ReadError::Broken(b)),
+            None => ReplayError::NoScans,
+        });
+    };
     let margin = match options.bounds {
         Some([x0, y0, x1, y1]) => {
             bounds.add_point(x0, y0);
