@@ -51,8 +51,10 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// single updates, plus one [`sincos`] per [`RESYNC_BEAMS`] beams.
     ///
     /// # Errors
-    /// [`Error::NonFinite`] for a NaN/∞ pose, angle or range reading,
-    /// [`Error::NegativeRange`], [`Error::CellSizeMismatch`],
+    /// [`Error::NonFinite`] for a NaN/∞ pose, angle or range reading, or
+    /// for beam headings that leave `f32` (`sensor.theta + start`, or the
+    /// last beam's `sensor.theta + start + (n − 1) · increment`, infinite
+    /// although each term is finite), [`Error::NegativeRange`], [`Error::CellSizeMismatch`],
     /// [`Error::CoordinateOutOfRange`], [`Error::PoseOffMap`] if the sensor
     /// is outside the map. The map is unchanged on error.
     ///
@@ -94,9 +96,10 @@ impl<C: Cell> GridViewMut<'_, C> {
         self.layout()
             .cell_of(sensor.x, sensor.y)
             .ok_or(Error::PoseOffMap)?;
+        let first = sensor.theta + start;
+        check_headings(first, increment, readings.len())?;
 
         let step = sincos(increment);
-        let first = sensor.theta + start;
         let mut rotation = (0.0, 1.0);
         let mut total = ScanUpdate::default();
         for (k, &m) in readings.iter().enumerate() {
@@ -124,6 +127,20 @@ impl<C: Cell> GridViewMut<'_, C> {
         }
         Ok(total)
     }
+}
+
+/// `Ok` if every beam's heading `first + k · increment`, `k < n`, is
+/// finite: it is if the first and the last are, since `k · increment` and
+/// the rounded sum are monotone in `k`, so every heading lies between the
+/// two ends. Without this check an overflowing heading (a finite
+/// `sensor.theta + start` beyond `f32::MAX`, say) would reach each beam as
+/// an infinite angle and drop it without a count.
+fn check_headings(first: f32, increment: f32, n: usize) -> Result<(), Error> {
+    let last = first + n.saturating_sub(1) as f32 * increment;
+    if n > 0 && !(first.is_finite() && last.is_finite()) {
+        return Err(Error::NonFinite);
+    }
+    Ok(())
 }
 
 impl<const W: usize, const H: usize, C: Cell> crate::Grid<W, H, C> {
@@ -219,5 +236,53 @@ mod tests {
             map.update_scan(&p, Pose::new(-1.0, 6.0, 0.0), 0.0, step, &ranges),
             Err(Error::PoseOffMap)
         );
+    }
+
+    /// Headings that leave `f32` although every input is finite are
+    /// refused before any cell changes; never a scan of dropped beams.
+    #[test]
+    fn overflowing_headings_are_refused() {
+        let p = beam();
+        let g = Geometry::new(0.1, 0.0, 0.0).unwrap();
+        let mut map: Box<Grid<120, 120>> = Box::new(Grid::new(g));
+        let ranges = [Measurement::Range(4.0); 180];
+        let before = map.cells().to_vec();
+        let big = Pose::new(6.0, 6.0, f32::MAX);
+        // theta + start overflows.
+        assert_eq!(
+            map.update_scan(&p, big, f32::MAX, 0.01, &ranges),
+            Err(Error::NonFinite)
+        );
+        // The first heading is finite, a later one overflows.
+        assert_eq!(
+            map.update_scan(&p, Pose::new(6.0, 6.0, 0.0), 0.0, f32::MAX / 100.0, &ranges),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(
+            map.update_scan(&p, big, 0.0, f32::MAX / 100.0, &ranges),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(map.cells(), &before[..]);
+        // Negative side too.
+        let low = Pose::new(6.0, 6.0, -f32::MAX);
+        assert_eq!(
+            map.update_scan(&p, low, -f32::MAX, 0.01, &ranges),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(map.cells(), &before[..]);
+        // An empty scan has no heading to overflow; finite ends go through,
+        // and every beam is accounted for.
+        let none: [Measurement; 0] = [];
+        assert!(map.update_scan(&p, big, f32::MAX, 0.01, &none).is_ok());
+        let r = map
+            .update_scan(
+                &p,
+                Pose::new(6.0, 6.0, 0.0),
+                -1.5,
+                1f32.to_radians(),
+                &ranges,
+            )
+            .unwrap();
+        assert!(r.updated > 0 && r.skipped == 0);
     }
 }
