@@ -11,18 +11,60 @@
 //! p(k) = 0.5 + (upper − 0.5) · (k − M) / M        for k >= M
 //! ```
 //!
-//! with `M = 127` for [`P8`] (a step of `0.5/127 ≈ 0.0039`) and `M = 32767`
-//! for [`P16`] (`1.5e-5`). The update computes Eq. 5 in f32 on the decoded
-//! value and stores the nearest code. **Rounding toward the evidence**: a
-//! reading whose result rounds back to the cell's old code while moving the
-//! probability moves the code one step toward the result instead, so weak
-//! evidence is never dropped (a stream of weak free readings walks a cell
-//! down one code per reading rather than leaving it where it was forever).
-//! The cost is that a very weak reading counts as at least one step; the
-//! accuracy this costs on the paper's experiment and on real logs is
-//! measured in the README. All-zero bytes are code 0; grids of compact cells
+//! with `M = 127` for [`P8`] (a step of `s = 0.5/127 ≈ 0.0039`) and
+//! `M = 32767` for [`P16`] (`s = 1.5e-5`). The update computes Eq. 5 in f32
+//! on the decoded value and stores the nearest code. **Rounding toward the
+//! evidence**: a reading whose result rounds back to the cell's old code
+//! while moving the probability moves the code one step toward the result
+//! instead, so weak evidence is never dropped (a stream of weak free
+//! readings walks a cell down one code per reading rather than leaving it
+//! where it was forever). All-zero bytes are code 0; grids of compact cells
 //! are made unknown by [`Grid::place`](crate::Grid::place) or
 //! [`GridViewMut::clear`](crate::GridViewMut::clear) like f32 grids.
+//!
+//! **How closely a compact cell follows an `f32` cell fed the same
+//! readings.** Where a reading of occupancy `q` moves a cell by at least
+//! half a code, the code follows Eq. 5; where it moves it by less, that is
+//! where `p(1 − p)·|λ(q)| < s/2` (`λ(q) = ln(q/(1 − q))`, the reading's
+//! log-odds), the code moves one step per reading, faster than the `f32`
+//! cell. So from unknown, after any number `N` of readings of one `q`
+//! (either side of 0.5), the decoded value is within `p*(q) + s` of the
+//! `f32` value, where `p*` solves `p*(1 − p*) = s / (2|λ(q)|)` (`0.5` if
+//! there is no solution): the width of the band next to the bound in which
+//! a reading moves a cell by less than half a code. For `P8`: `q = 0.48`
+//! (the recommended laser's free evidence) `p* = 0.025`, `q = 0.45`
+//! `0.0099`, `q = 0.3` `0.0023`, `q = 0.1` `0.0009`; for `P16` `p*` is 1/258
+//! of these (`9.8e-5` at `q = 0.48`). `tests/cells.rs` checks this bound for
+//! random `q` and runs of up to 2,000 readings both ways.
+//!
+//! **Where it is far from `f32`** (measured, not hidden):
+//! - very weak evidence, `|λ(q)| < 2s` (`q` within 0.002 of 0.5 for `P8`):
+//!   every reading is a code, so 127 readings of `q = 0.499` take a `P8`
+//!   cell from 0.5 to the lower bound, where an `f32` cell reads 0.376.
+//!   Rounding to the nearest code instead leaves the `P8` cell at 0.5
+//!   (error 0.124 there), but stops cells short of the bound everywhere
+//!   else, and leaves a cell near a
+//!   bound stuck against weak contrary evidence (a wall at 0.996 would
+//!   never clear under the laser's free readings): it was not taken.
+//! - contradicting a saturated cell: an `f32` cell on the paper's lower
+//!   bound `1e-6` holds 13.8 of log-odds that no code between 0 (`1e-6`)
+//!   and 1 (`0.0039`) can hold, so occupied readings lift the compact cell
+//!   sooner: from the bound, `q = 0.9` readings take an `f32` cell over 0.5
+//!   in 7 readings and a `P8` cell in 4. No rounding rule without hidden
+//!   state can do better; a clamp nearer 0.5 (`Clamp::new(0.01, 0.99)`)
+//!   shrinks the gap.
+//!
+//! On the shared real logs none of this shows: a `P8` map keeps 99.99 % of
+//! the `f32` map's free cells and 99.4–99.9 % of its occupied ones, at
+//! the same F1 within 0.001 (`docs/CELLS.md`).
+//!
+//! **Which clamps a compact cell can represent** ([`Cell::represents`]):
+//! both bounds at least `M · 2⁻²³` from 0.5 (`1.5e-5` for `P8`, `3.9e-3`
+//! for `P16`), so that every code decodes to its own value and encodes back
+//! to itself in `f32` (tested on clamps at the limit). Maps of compact cells
+//! under a narrower clamp refuse updates, scans, rig cycles and merges
+//! with [`Error::UnrepresentableClamp`](crate::Error::UnrepresentableClamp),
+//! and views of such cells refuse to be made over one.
 //!
 //! Costs: a decode is a multiply-add, an encode a multiply-add and a
 //! rounding; both per visited cell of an update.
@@ -53,6 +95,10 @@ pub trait Cell: Copy + PartialEq + core::fmt::Debug + sealed::Sealed {
     /// one step toward `p` if it would otherwise stay `old` although
     /// `p != was`.
     fn write(p: f32, old: Self, was: f32, clamp: &Clamp) -> Self;
+    /// Whether this cell type can hold `clamp`: always for `f32`; for a
+    /// compact cell with `M` codes a side, both bounds at least `M · 2⁻²³`
+    /// from 0.5 (see the module docs). Two comparisons.
+    fn represents(clamp: &Clamp) -> bool;
     /// Whether the cell is stored on `clamp`'s lower bound, on the stored
     /// form, before any read: the bound's own bits for `f32` (a value
     /// stored out of range is not on the bound, and the update writes the
@@ -88,6 +134,11 @@ impl Cell for f32 {
     #[inline(always)]
     fn write(p: f32, _old: Self, _was: f32, _clamp: &Clamp) -> Self {
         p
+    }
+
+    #[inline(always)]
+    fn represents(_clamp: &Clamp) -> bool {
+        true
     }
 
     #[inline(always)]
@@ -153,6 +204,18 @@ fn decode(k: u32, m: u32, clamp: &Clamp) -> f32 {
     }
 }
 
+/// Whether a quantizer of `m` codes a side holds `clamp`: both bounds at
+/// least `m · 2⁻²³` from 0.5. Then the code step is at least `2⁻²³` (two
+/// f32 steps just below 0.5, one above), and the f32 error of a decode then
+/// encode, about half an f32 step over the step `(0.5 − lower)/m` or
+/// `(upper − 0.5)/m`, stays under a quarter code: every code round-trips.
+#[inline(always)]
+fn holds(m: u32, clamp: &Clamp) -> bool {
+    // 2^-23 · m, exact in f32 for m < 2^24.
+    let min = m as f32 * f32::EPSILON;
+    0.5 - clamp.lower() >= min && clamp.upper() - 0.5 >= min
+}
+
 /// The nearest code of `p` (NaN as 0.5), moved one step toward `p` when it
 /// would stay `old` although `p != was`.
 #[inline(always)]
@@ -211,6 +274,11 @@ impl Cell for P16 {
     }
 
     #[inline(always)]
+    fn represents(clamp: &Clamp) -> bool {
+        holds(32_767, clamp)
+    }
+
+    #[inline(always)]
     fn on_lower(self, _clamp: &Clamp) -> bool {
         self.0 == 0
     }
@@ -235,6 +303,11 @@ impl Cell for P8 {
     fn write(p: f32, old: Self, was: f32, clamp: &Clamp) -> Self {
         let k = encode(p, u32::from(old.0), was, 127, clamp);
         P8(u8::try_from(k).unwrap_or(u8::MAX))
+    }
+
+    #[inline(always)]
+    fn represents(clamp: &Clamp) -> bool {
+        holds(127, clamp)
     }
 
     #[inline(always)]
@@ -310,6 +383,44 @@ mod tests {
         let p = c.fuse(0.5, q);
         let nearest = ((p - c.lower()) / (0.5 - c.lower()) * 127.0 + 0.5) as u8;
         assert_eq!(nearest, 127);
+    }
+
+    /// The representable clamps: every code round-trips at the limit, and
+    /// the limit is where round trips start to fail for `P16`.
+    #[test]
+    fn clamps_at_the_limit_round_trip() {
+        fn trips<C: Cell>(n: u32, make: impl Fn(u32) -> C, c: &Clamp) -> bool {
+            let mut prev = -1.0f32;
+            (0..n).all(|k| {
+                let cell = make(k);
+                let p = cell.read(c);
+                let ok = p > prev && C::write(p, C::UNKNOWN, 0.5, c) == cell;
+                prev = p;
+                ok
+            })
+        }
+        for (m, n) in [(127u32, 255u32), (32_767, 65_535)] {
+            let min = m as f32 * f32::EPSILON;
+            // At the limit and a few f32 steps beyond it, on both sides.
+            for k in 0..8u32 {
+                let lo = f32::from_bits((0.5 - min).to_bits() - k);
+                let hi = f32::from_bits((0.5 + min).to_bits() + k);
+                let c = Clamp::new(lo, hi).unwrap();
+                assert!(holds(m, &c), "{m} {lo} {hi}");
+                if m == 127 {
+                    assert!(trips(n, |k| P8(k as u8), &c), "P8 {lo} {hi}");
+                } else {
+                    assert!(trips(n, |k| P16(k as u16), &c), "P16 {lo} {hi}");
+                }
+            }
+            let narrow = Clamp::new(0.5 - min / 2.0, 0.5 + min).unwrap();
+            assert!(!holds(m, &narrow));
+        }
+        // Where P16 round trips fail, P16 does not claim the clamp.
+        let c = Clamp::new(0.499, 0.501).unwrap();
+        assert!(!trips(65_535, |k| P16(k as u16), &c));
+        assert!(!P16::represents(&c) && P8::represents(&c) && f32::represents(&c));
+        assert!(P16::represents(&Clamp::PAPER) && P8::represents(&Clamp::PAPER));
     }
 
     /// A cell stored on a bound that the reading pushes against is left

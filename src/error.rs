@@ -65,6 +65,10 @@ pub enum Error {
     /// `MAX_COORDINATE_CELLS` cells from zero, where f32 can no longer place
     /// a point to 1/128 of a cell.
     CoordinateOutOfRange,
+    /// The map's cell type cannot hold its clamp: a compact cell
+    /// ([`crate::P8`], [`crate::P16`]) under bounds too close to 0.5 for its
+    /// codes to be told apart in `f32` (see [`crate::Cell::represents`]).
+    UnrepresentableClamp,
 }
 
 impl fmt::Display for Error {
@@ -106,6 +110,9 @@ impl fmt::Display for Error {
             }
             Error::CoordinateOutOfRange => {
                 f.write_str("a coordinate is too far from zero for f32 to place cells accurately")
+            }
+            Error::UnrepresentableClamp => {
+                f.write_str("the clamp bounds are too close to 0.5 for the map's cell type")
             }
         }
     }

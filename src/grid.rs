@@ -272,6 +272,11 @@ impl<const W: usize, const H: usize, C: Cell> Grid<W, H, C> {
     }
 
     /// An unknown map with the given clamp bounds.
+    ///
+    /// A compact cell type that cannot hold `clamp` ([`Cell::represents`]:
+    /// bounds within `1.5e-5` of 0.5 for `P8`, `3.9e-3` for `P16`) gives a
+    /// map that refuses updates, scans, rig cycles and merges with
+    /// [`Error::UnrepresentableClamp`] (a `const fn` cannot report it).
     pub const fn with_clamp(geometry: Geometry, clamp: Clamp) -> Self {
         let () = Self::CHECK;
         Grid {
@@ -310,7 +315,8 @@ impl<const W: usize, const H: usize, C: Cell> Grid<W, H, C> {
     /// Put the map in the world with its geometry and clamp bounds, every
     /// cell unknown: writes 0.5 into each of the `W·H` cells (a `memset`-like
     /// loop; on a Cortex-M4F about 1.5 instructions per cell, see the
-    /// firmware table in the README).
+    /// firmware table in the README). A clamp the cell type cannot hold
+    /// gives a map that refuses updates and merges, as [`Grid::with_clamp`].
     pub fn place(&mut self, geometry: Geometry, clamp: Clamp) {
         self.geometry = geometry;
         self.clamp = clamp;
@@ -479,7 +485,8 @@ impl<'a, C: Cell> GridView<'a, C> {
     ///
     /// # Errors
     /// [`Error::InvalidDimensions`] unless `cells.len() == width · height`
-    /// with both in `1..=MAX_DIMENSION`.
+    /// with both in `1..=MAX_DIMENSION`; [`Error::UnrepresentableClamp`] if
+    /// the cell type cannot hold `clamp` ([`Cell::represents`]).
     pub fn from_slice(
         cells: &'a [C],
         width: usize,
@@ -487,7 +494,7 @@ impl<'a, C: Cell> GridView<'a, C> {
         geometry: Geometry,
         clamp: Clamp,
     ) -> Result<Self, Error> {
-        let layout = checked_layout(cells.len(), width, height, geometry, clamp)?;
+        let layout = checked_layout::<C>(cells.len(), width, height, geometry, clamp)?;
         Ok(GridView { layout, cells })
     }
 
@@ -662,7 +669,8 @@ impl<'a, C: Cell> GridViewMut<'a, C> {
     /// A mutable view of a row-major buffer, as [`GridView::from_slice`].
     ///
     /// # Errors
-    /// [`Error::InvalidDimensions`] unless `cells.len() == width · height`.
+    /// [`Error::InvalidDimensions`] unless `cells.len() == width · height`;
+    /// [`Error::UnrepresentableClamp`] if the cell type cannot hold `clamp`.
     pub fn from_slice(
         cells: &'a mut [C],
         width: usize,
@@ -670,7 +678,7 @@ impl<'a, C: Cell> GridViewMut<'a, C> {
         geometry: Geometry,
         clamp: Clamp,
     ) -> Result<Self, Error> {
-        let layout = checked_layout(cells.len(), width, height, geometry, clamp)?;
+        let layout = checked_layout::<C>(cells.len(), width, height, geometry, clamp)?;
         Ok(GridViewMut { layout, cells })
     }
 
@@ -700,7 +708,7 @@ impl<'a, C: Cell> GridViewMut<'a, C> {
     }
 }
 
-fn checked_layout(
+fn checked_layout<C: Cell>(
     len: usize,
     width: usize,
     height: usize,
@@ -710,15 +718,17 @@ fn checked_layout(
     let ok = (1..=MAX_DIMENSION).contains(&width)
         && (1..=MAX_DIMENSION).contains(&height)
         && width.checked_mul(height) == Some(len);
-    if ok {
+    if !ok {
+        Err(Error::InvalidDimensions)
+    } else if !C::represents(&clamp) {
+        Err(Error::UnrepresentableClamp)
+    } else {
         Ok(Layout {
             width,
             height,
             geometry,
             clamp,
         })
-    } else {
-        Err(Error::InvalidDimensions)
     }
 }
 

@@ -28,7 +28,9 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// through its own). The result is clamped to this map's bounds.
     ///
     /// # Errors
-    /// [`Error::GeometryMismatch`] if the grids differ; this map is unchanged.
+    /// [`Error::GeometryMismatch`] if the grids differ,
+    /// [`Error::UnrepresentableClamp`] if this map's cell type cannot hold
+    /// its clamp; this map is unchanged.
     ///
     /// # Examples
     /// ```
@@ -47,6 +49,9 @@ impl<C: Cell> GridViewMut<'_, C> {
         if !self.same_layout(&other) {
             return Err(Error::GeometryMismatch);
         }
+        if !C::represents(&self.layout().clamp) {
+            return Err(Error::UnrepresentableClamp);
+        }
         let clamp = self.layout().clamp;
         let theirs = *other.layout();
         for (cell, &q) in self.cells_mut().iter_mut().zip(other.cells()) {
@@ -61,8 +66,9 @@ impl<C: Cell> GridViewMut<'_, C> {
     ///
     /// # Errors
     /// [`Error::CellSizeMismatch`] for different cell sizes,
-    /// [`Error::WindowOffMap`] if the window does not fit at that offset.
-    /// This map is unchanged on error.
+    /// [`Error::WindowOffMap`] if the window does not fit at that offset,
+    /// [`Error::UnrepresentableClamp`] if this map's cell type cannot hold
+    /// its clamp. This map is unchanged on error.
     ///
     /// # Examples
     /// ```
@@ -84,6 +90,9 @@ impl<C: Cell> GridViewMut<'_, C> {
         let layout = *self.layout();
         if window.geometry().cell_size() != layout.geometry.cell_size() {
             return Err(Error::CellSizeMismatch);
+        }
+        if !C::represents(&layout.clamp) {
+            return Err(Error::UnrepresentableClamp);
         }
         let fits = |offset: usize, len: usize, room: usize| {
             offset.checked_add(len).is_some_and(|end| end <= room)

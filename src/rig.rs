@@ -205,6 +205,8 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// sensor; [`Error::NonFinite`] / [`Error::NegativeRange`] for a bad
     /// reading or pose; [`Error::CellSizeMismatch`] if a pattern does not fit
     /// the map; [`Error::CoordinateOutOfRange`] for a map too far from zero;
+    /// [`Error::UnrepresentableClamp`] if the cell type cannot hold the
+    /// map's clamp;
     /// [`Error::PoseOffMap`] if the robot is outside the map (sensors mounted
     /// beyond the edge of a robot on the edge are fine). The map is unchanged
     /// on error.

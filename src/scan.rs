@@ -55,7 +55,8 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// for beam headings that leave `f32` (`sensor.theta + start`, or the
     /// last beam's `sensor.theta + start + (n − 1) · increment`, infinite
     /// although each term is finite), [`Error::NegativeRange`], [`Error::CellSizeMismatch`],
-    /// [`Error::CoordinateOutOfRange`], [`Error::PoseOffMap`] if the sensor
+    /// [`Error::CoordinateOutOfRange`], [`Error::UnrepresentableClamp`],
+    /// [`Error::PoseOffMap`] if the sensor
     /// is outside the map. The map is unchanged on error.
     ///
     /// # Examples

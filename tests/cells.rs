@@ -109,6 +109,120 @@ proptest! {
     }
 }
 
+/// `p*(q)` of the compact-cell bound (see `cpm::cell`): where a reading of
+/// `q` moves a cell by half a code step `s`; 0.5 if it moves every cell by
+/// less.
+fn p_star(q: f64, s: f64) -> f64 {
+    let lambda = (q / (1.0 - q)).ln().abs();
+    let x = s / (2.0 * lambda);
+    if x >= 0.25 {
+        0.5
+    } else {
+        (1.0 - (1.0 - 4.0 * x).sqrt()) / 2.0
+    }
+}
+
+/// Largest `|compact − f32|` over `n` readings of `q` from unknown, and
+/// the stated bound `p*(q) + s`.
+fn follow<C: Cell>(q: f32, n: usize, m: u32) -> (f64, f64) {
+    let c = Clamp::PAPER;
+    let s = 0.5 / f64::from(m);
+    let (mut cell, mut f, mut worst) = (C::UNKNOWN, 0.5f32, 0.0f64);
+    for _ in 0..n {
+        let was = cell.read(&c);
+        cell = C::write(c.fuse(was, q), cell, was, &c);
+        f = c.fuse(f, q);
+        worst = worst.max((f64::from(cell.read(&c)) - f64::from(f)).abs());
+    }
+    (worst, p_star(f64::from(q), s) + s)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// The stated bound of a compact cell against an `f32` cell: from
+    /// unknown, after any number of readings of one `q` (up to 2,000, either
+    /// side of 0.5, weak evidence included), within `p*(q) + s`.
+    #[test]
+    fn compact_cells_follow_f32_within_the_stated_bound(
+        d in prop_oneof![1e-4f32..0.02, 0.02f32..0.5],
+        n in 1usize..2_000,
+    ) {
+        for q in [0.5 - d, 0.5 + d] {
+            let (w8, b8) = follow::<P8>(q, n, 127);
+            prop_assert!(w8 <= b8 + 1e-6, "P8 q {q} n {n}: {w8} > {b8}");
+            let (w16, b16) = follow::<P16>(q, n, 32_767);
+            prop_assert!(w16 <= b16 + 1e-6, "P16 q {q} n {n}: {w16} > {b16}");
+        }
+    }
+}
+
+/// The bound's figures as the cell docs state them, and the one far case
+/// they name (127 readings of 0.499: `P8` at the bound, `f32` at 0.376).
+#[test]
+fn the_stated_bound_and_its_far_case() {
+    let s8 = 0.5 / 127.0;
+    for (q, want) in [(0.48, 0.025), (0.45, 0.0099), (0.3, 0.0023), (0.1, 0.0009)] {
+        let p = p_star(q, s8);
+        assert!((p - want).abs() < 0.05 * want, "{q}: {p}");
+    }
+    assert_eq!(p_star(0.499, s8), 0.5);
+    let (w, _) = follow::<P8>(0.499, 127, 127);
+    assert!((w - 0.3757).abs() < 1e-3, "{w}");
+    // Long runs of the recommended laser's free evidence, both ways.
+    for q in [0.48f32, 0.52] {
+        let (w, b) = follow::<P8>(q, 5_000, 127);
+        assert!(w <= b && w > 0.01, "{q}: {w} {b}");
+    }
+}
+
+/// A clamp too narrow for the cell type: refused by the view
+/// constructors, and by every update and merge of a map made with it
+/// (which changes nothing); an `f32` map takes it.
+#[test]
+fn unrepresentable_clamps_are_refused() {
+    use cpm::{Error, GridView, GridViewMut};
+    let narrow = Clamp::new(0.499, 0.501).unwrap();
+    assert!(!P16::represents(&narrow) && P8::represents(&narrow));
+    let p = pattern();
+    let pose = Pose::new(1.2, 1.2, 0.3);
+    let mut map: Grid<24, 24, P16> = Grid::with_clamp(G, narrow);
+    let before = map.cells().to_vec();
+    assert_eq!(map.update(&p, pose, 1.0), Err(Error::UnrepresentableClamp));
+    assert_eq!(
+        map.update_scan(&p, pose, 0.0, 0.1, &[1.0f32; 4]),
+        Err(Error::UnrepresentableClamp)
+    );
+    let rig = Rig::rc_tank(&p);
+    assert_eq!(
+        map.update_rig(&rig, pose, &[1.0; 8]),
+        Err(Error::UnrepresentableClamp)
+    );
+    let other: Grid<24, 24, P16> = Grid::with_clamp(G, narrow);
+    assert_eq!(map.merge(&other), Err(Error::UnrepresentableClamp));
+    let small: Grid<4, 4, P16> = Grid::with_clamp(G, narrow);
+    assert_eq!(
+        map.merge_window(&small, 0, 0),
+        Err(Error::UnrepresentableClamp)
+    );
+    assert_eq!(map.cells(), &before[..]);
+    let mut cells = vec![P16::UNKNOWN; 16];
+    assert_eq!(
+        GridView::from_slice(&cells, 4, 4, G, narrow).err(),
+        Some(Error::UnrepresentableClamp)
+    );
+    assert_eq!(
+        GridViewMut::from_slice(&mut cells, 4, 4, G, narrow).err(),
+        Some(Error::UnrepresentableClamp)
+    );
+    // The same clamp on f32 and P8 cells works.
+    let mut f: Grid<24, 24> = Grid::with_clamp(G, narrow);
+    assert!(f.update(&p, pose, 1.0).unwrap().updated > 0);
+    let mut b: Grid<24, 24, P8> = Grid::with_clamp(G, narrow);
+    assert!(b.update(&p, pose, 1.0).unwrap().updated > 0);
+    assert!(GridView::from_slice(&cells, 4, 4, G, Clamp::PAPER).is_ok());
+}
+
 /// The exchange on 1-byte maps: the leader's slot equals the robot's map
 /// code for code, and a merge of unknown is the identity.
 #[test]

@@ -1,7 +1,11 @@
 //! What compact cells cost on real data: both shared CARMEN logs mapped with
 //! the recommended laser settings into `f32`, `P16` and `P8` maps, in one
 //! run, scored against the published maps at one placement per log (the
-//! baseline's own fit, as in `examples/realdata.rs`).
+//! baseline's own fit, as in `examples/realdata.rs`), and against the `f32`
+//! map of the same log: the share of the `f32` map's free cells
+//! (`p <= 0.3`) and occupied cells (`p >= 0.7`) that the compact map
+//! classifies the same, and the Brier distance (mean squared difference of
+//! the probabilities) over the cells either map observed (`p != 0.5`).
 //!
 //! ```text
 //! cargo run --release -p cpm-tools --example cells_logs
@@ -28,12 +32,50 @@ fn replay_as<C: Cell>(log: &Path, settings: Settings, baseline: bool) -> replay:
     }
 }
 
-fn row<C: Cell>(name: &str, log: &Path, settings: Settings, reference: &Reference, fit: &Fit) {
+/// Agreement of `map` with the `f32` map `f` (same geometry): free kept,
+/// occupied kept, Brier distance.
+fn against_f32(f: &[f32], map: &[f32]) -> (f64, f64, f64) {
+    let (mut free, mut free_kept, mut occ, mut occ_kept) = (0usize, 0usize, 0usize, 0usize);
+    let (mut seen, mut sq) = (0usize, 0f64);
+    for (&a, &b) in f.iter().zip(map) {
+        if a <= 0.3 {
+            free += 1;
+            free_kept += usize::from(b <= 0.3);
+        } else if a >= 0.7 {
+            occ += 1;
+            occ_kept += usize::from(b >= 0.7);
+        }
+        if a != 0.5 || b != 0.5 {
+            seen += 1;
+            sq += (f64::from(a) - f64::from(b)).powi(2);
+        }
+    }
+    let share = |k: usize, n: usize| if n == 0 { 1.0 } else { k as f64 / n as f64 };
+    (
+        share(free_kept, free),
+        share(occ_kept, occ),
+        if seen == 0 { 0.0 } else { sq / seen as f64 },
+    )
+}
+
+fn row<C: Cell>(
+    name: &str,
+    log: &Path,
+    settings: Settings,
+    reference: &Reference,
+    fit: &Fit,
+    f32_map: &mut Vec<f32>,
+) {
     let r = replay_as::<C>(log, settings, false);
     let Ok(view) = r.map.view() else { return };
     let s = eval::score(reference, &view, fit);
+    let probs: Vec<f32> = view.iter().map(|(_, _, p)| p).collect();
+    if C::BYTES == 4 {
+        *f32_map = probs.clone();
+    }
+    let (free, occ, brier) = against_f32(f32_map, &probs);
     println!(
-        "| {} | {} cm | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
+        "| {} | {} cm | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.4} | {:.4} | {:.2e} | {} |",
         name,
         (settings.cell_size * 100.0).round(),
         match C::BYTES {
@@ -45,6 +87,9 @@ fn row<C: Cell>(name: &str, log: &Path, settings: Settings, reference: &Referenc
         s.precision,
         s.recall,
         r.walls.share(),
+        free,
+        occ,
+        brier,
         r.map.width() * r.map.height() * C::BYTES,
     );
 }
@@ -55,8 +100,10 @@ fn main() {
         println!("SKIPPED: cells_logs (no ../shared/data/carmen beside the repository)");
         return;
     }
-    println!("| log | cell | cells | F1 | precision | recall | walls kept | map bytes |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!(
+        "| log | cell | cells | F1 | precision | recall | walls kept | f32 free kept | f32 occupied kept | Brier vs f32 | map bytes |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for name in ["aces", "csail"] {
         let log = data.join(format!("{name}-corrected.log.gz"));
         let reference = match Reference::open(&data.join(format!("{name}-corrected.png"))) {
@@ -79,9 +126,10 @@ fn main() {
                 eprintln!("cells_logs: {name}: no placement found");
                 std::process::exit(1);
             };
-            row::<f32>(name, &log, settings, &reference, &fit);
-            row::<P16>(name, &log, settings, &reference, &fit);
-            row::<P8>(name, &log, settings, &reference, &fit);
+            let mut f32_map = Vec::new();
+            row::<f32>(name, &log, settings, &reference, &fit, &mut f32_map);
+            row::<P16>(name, &log, settings, &reference, &fit, &mut f32_map);
+            row::<P8>(name, &log, settings, &reference, &fit, &mut f32_map);
         }
     }
 }

@@ -151,7 +151,8 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// [`Error::NegativeRange`], [`Error::CellSizeMismatch`] if the pattern
     /// was built for another cell size, [`Error::CoordinateOutOfRange`] if the
     /// map reaches farther than `MAX_COORDINATE_CELLS` from zero,
-    /// [`Error::PoseOffMap`] if the sensor is outside the map. The map is
+    /// [`Error::UnrepresentableClamp`] if the cell type cannot hold the
+    /// map's clamp, [`Error::PoseOffMap`] if the sensor is outside the map. The map is
     /// unchanged on error.
     pub fn update<P: AsPattern + ?Sized, M: Into<Measurement>>(
         &mut self,
@@ -183,12 +184,15 @@ pub(crate) fn check<C: Cell>(
     Ok(reading)
 }
 
-/// `Ok` if the whole map lies within `MAX_COORDINATE_CELLS` of zero.
+/// `Ok` if the whole map lies within `MAX_COORDINATE_CELLS` of zero and
+/// its cell type can hold its clamp ([`Cell::represents`]).
 pub(crate) fn check_extent<C: Cell>(grid: &GridViewMut<'_, C>) -> Result<(), Error> {
-    if grid.layout().in_range() {
-        Ok(())
-    } else {
+    if !grid.layout().in_range() {
         Err(Error::CoordinateOutOfRange)
+    } else if !C::represents(&grid.layout().clamp) {
+        Err(Error::UnrepresentableClamp)
+    } else {
+        Ok(())
     }
 }
 
