@@ -1,7 +1,11 @@
 //! What compact cells cost in accuracy: the paper's five-robot experiment
 //! mapped with 4-byte (`f32`), 2-byte (`P16`) and 1-byte (`P8`) cells, in one
 //! run, on the same readings (the scripted robots do not steer by their
-//! maps), with the paper's model and with a certainty floor.
+//! maps), with the paper's model and with a certainty floor. Scored against
+//! the ground truth, and against the `f32` team map of the same run: the
+//! share of its free cells (`p <= 0.3`) and occupied cells (`p >= 0.7`) the
+//! compact map classifies the same, and the Brier distance (mean squared
+//! difference of the probabilities) over the cells either map observed.
 //!
 //! ```text
 //! cargo run --release --example cells
@@ -12,23 +16,52 @@ use cpm::{Cell, P8, P16};
 use cpm_tools::sim::scenario::{Config, Simulation};
 use cpm_tools::sim::world::World;
 
-fn team<C: Cell>(config: &Config) -> Result<(Quality, usize), Box<dyn std::error::Error>> {
+type Row = (Quality, usize, Vec<f32>);
+
+fn team<C: Cell>(config: &Config) -> Result<Row, Box<dyn std::error::Error>> {
     let mut sim: Simulation<C> = Simulation::with_cells(config.clone(), World::paper_arena())?;
     sim.run_until(120.0)?;
     sim.exchange()?;
     let (_, w, h) = sim.shape();
+    let map = sim.team_map()?;
     Ok((
-        assess(&sim.team_map()?, &sim.truth(), Thresholds::DEFAULT)?,
+        assess(&map, &sim.truth(), Thresholds::DEFAULT)?,
         w * h * C::BYTES,
+        map.iter().map(|(_, _, p)| p).collect(),
     ))
+}
+
+/// Free kept, occupied kept, Brier distance of `map` against `f`.
+fn against_f32(f: &[f32], map: &[f32]) -> (f64, f64, f64) {
+    let (mut free, mut free_kept, mut occ, mut occ_kept) = (0usize, 0usize, 0usize, 0usize);
+    let (mut seen, mut sq) = (0usize, 0f64);
+    for (&a, &b) in f.iter().zip(map) {
+        if a <= 0.3 {
+            free += 1;
+            free_kept += usize::from(b <= 0.3);
+        } else if a >= 0.7 {
+            occ += 1;
+            occ_kept += usize::from(b >= 0.7);
+        }
+        if a != 0.5 || b != 0.5 {
+            seen += 1;
+            sq += (f64::from(a) - f64::from(b)).powi(2);
+        }
+    }
+    let share = |k: usize, n: usize| if n == 0 { 1.0 } else { k as f64 / n as f64 };
+    (
+        share(free_kept, free),
+        share(occ_kept, occ),
+        if seen == 0 { 0.0 } else { sq / seen as f64 },
+    )
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("team map after 120 s, 5 robots, 128 × 128 cells of 10 cm, seed 1:\n");
     println!(
-        "| model | cells | bytes per map | coverage | accuracy | precision | recall | Brier | log-loss |"
+        "| model | cells | bytes per map | coverage | accuracy | precision | recall | Brier | log-loss | f32 free kept | f32 occupied kept | Brier vs f32 |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (model, floor) in [("paper", None), ("certainty floor 0.3", Some(0.3))] {
         let config = Config {
             certainty_floor: floor,
@@ -41,15 +74,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ];
         let pct = |x: Option<f32>| x.map_or("–".to_string(), |v| format!("{:.1}%", 100.0 * v));
         let num = |x: Option<f32>, d: usize| x.map_or("–".to_string(), |v| format!("{v:.d$}"));
-        for (name, (q, bytes)) in rows {
+        let f32_map = rows[0].1.2.clone();
+        for (name, (q, bytes, map)) in rows {
+            let (free, occ, brier) = against_f32(&f32_map, &map);
             println!(
-                "| {model} | {name} | {bytes} | {} | {} | {} | {} | {} | {} |",
+                "| {model} | {name} | {bytes} | {} | {} | {} | {} | {} | {} | {:.4} | {:.4} | {:.2e} |",
                 pct(q.coverage()),
                 pct(q.accuracy()),
                 pct(q.precision()),
                 pct(q.recall()),
                 num(q.brier(), 4),
                 num(q.log_loss(), 3),
+                free,
+                occ,
+                brier,
             );
         }
     }
