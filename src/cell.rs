@@ -70,7 +70,7 @@
 //! rounding; both per visited cell of an update.
 
 use crate::Clamp;
-use crate::bayes::pushes_past;
+use crate::bayes::{PAPER_LOWER, PAPER_UPPER, pushes_past};
 
 mod sealed {
     pub trait Sealed {}
@@ -193,7 +193,13 @@ pub(crate) fn fuse_evidence_unskipped<C: Cell>(cell: &mut C, q: f32, clamp: &Cla
 /// Shared quantizer of the compact cells: `M` codes on each side of 0.5.
 #[inline(always)]
 fn decode(k: u32, m: u32, clamp: &Clamp) -> f32 {
-    let (lo, hi) = (clamp.lower(), clamp.upper());
+    decode_in(k, m, clamp.lower(), clamp.upper())
+}
+
+/// [`decode`] with the bounds `lo`, `hi` given: a `const fn`, so that the
+/// tables below come out of the same arithmetic.
+#[inline(always)]
+const fn decode_in(k: u32, m: u32, lo: f32, hi: f32) -> f32 {
     if k == m {
         0.5
     } else if k < m {
@@ -220,7 +226,15 @@ fn holds(m: u32, clamp: &Clamp) -> bool {
 /// would stay `old` although `p != was`.
 #[inline(always)]
 fn encode(p: f32, old: u32, was: f32, m: u32, clamp: &Clamp) -> u32 {
-    let (lo, hi) = (clamp.lower(), clamp.upper());
+    let k = nearest_in(p, m, clamp.lower(), clamp.upper());
+    toward(k, old, p, was, m)
+}
+
+/// The nearest code of `p` (NaN as 0.5) for the bounds `lo`, `hi`: the
+/// encoder's arithmetic, a `const fn` for the tables below. Monotone in
+/// `p` (each operation is), which the threshold table relies on.
+#[inline(always)]
+const fn nearest_in(p: f32, m: u32, lo: f32, hi: f32) -> u32 {
     let mf = m as f32;
     let x = if p.is_nan() {
         mf
@@ -233,7 +247,13 @@ fn encode(p: f32, old: u32, was: f32, m: u32, clamp: &Clamp) -> u32 {
     };
     // In [0, 2M]: the cast is exact after rounding half up.
     let k = (x + 0.5) as u32;
-    let k = if k > 2 * m { 2 * m } else { k };
+    if k > 2 * m { 2 * m } else { k }
+}
+
+/// Rounding toward the evidence: the nearest code `k` moved one step
+/// toward `p` when it is the old code although `p != was`.
+#[inline(always)]
+fn toward(k: u32, old: u32, p: f32, was: f32, m: u32) -> u32 {
     if k == old && p != was {
         if p > was && k < 2 * m {
             k + 1
@@ -296,11 +316,20 @@ impl Cell for P8 {
 
     #[inline(always)]
     fn read(self, clamp: &Clamp) -> f32 {
+        if P8_TABLES && is_paper(clamp) {
+            return paper8::decode(self.0);
+        }
         decode(u32::from(self.0), 127, clamp)
     }
 
     #[inline(always)]
     fn write(p: f32, old: Self, was: f32, clamp: &Clamp) -> Self {
+        if P8_TABLES
+            && is_paper(clamp)
+            && let Some(k) = paper8::encode(p, old.0, was)
+        {
+            return P8(k);
+        }
         let k = encode(p, u32::from(old.0), was, 127, clamp);
         P8(u8::try_from(k).unwrap_or(u8::MAX))
     }
@@ -321,9 +350,189 @@ impl Cell for P8 {
     }
 }
 
+/// Whether [`P8`] cells under the paper's clamp read and write through
+/// the tables of [`paper8`]: with the `p8-tables` feature, on cores without
+/// an FPU ([`crate::bayes::SOFT_FLOAT`]), where the decode's division and
+/// the encode's division, multiplication and comparisons are soft-float
+/// calls. The same bits either way (tested): only the work and the flash
+/// differ. Measured on the Cortex-M0 (`bash .ci/firmware`'s `m0-64-p8`
+/// run, 64 × 64 maps of `P8`): the script's first five rig cycles on a
+/// fresh map 491,212 → 367,250 instructions each on average, the 38 rig
+/// cycles on the script's map 339,588 → 297,004, the stack of a rig cycle
+/// 660 → 668 bytes; flash of update + rig + merge (the footprint firmware)
+/// 12,084 → 14,476 bytes (the tables' 2,048 and 344 of code), over the
+/// M0's 12,288-byte goal, hence a feature.
+const P8_TABLES: bool = crate::bayes::SOFT_FLOAT && cfg!(feature = "p8-tables");
+
+/// Whether `clamp` is [`Clamp::PAPER`], on the bits: two integer
+/// comparisons.
+#[inline(always)]
+fn is_paper(clamp: &Clamp) -> bool {
+    clamp.lower().to_bits() == PAPER_LOWER.to_bits()
+        && clamp.upper().to_bits() == PAPER_UPPER.to_bits()
+}
+
+/// [`P8`] under the paper's clamp by table, bit for bit what the formulas
+/// give: a decode is one load from [`paper8::DECODE`] (256 `f32`, 1,024
+/// bytes of flash), an encode a binary search of eight integer comparisons
+/// in [`paper8::THRESHOLDS`] (256 `u32`, 1,024 bytes), both built at
+/// compile time from the formulas' own arithmetic (`decode_in`,
+/// `nearest_in`). In place of a decode's conversion, division,
+/// multiplication and addition and an encode's subtraction, division,
+/// multiplication, addition, conversion and comparisons, which on a
+/// Cortex-M0 are soft-float calls.
+pub(crate) mod paper8 {
+    use super::{decode_in, nearest_in};
+    use crate::bayes::{PAPER_LOWER, PAPER_UPPER};
+
+    /// `DECODE[k]`: the value code `k` reads as (code 255 as the upper
+    /// bound, as the formula has it).
+    pub(crate) const DECODE: [f32; 256] = {
+        let mut t = [0.0f32; 256];
+        let mut k = 0;
+        while k < 256 {
+            t[k] = decode_in(k as u32, 127, PAPER_LOWER, PAPER_UPPER);
+            k += 1;
+        }
+        t
+    };
+
+    /// `THRESHOLDS[k]`, `1 <= k <= 254`: the bits of the least `f32` in
+    /// the clamp whose nearest code is at least `k` (positive floats order
+    /// as their bits, and the nearest code is monotone in `p`). `[0]` is 0
+    /// and `[255]` `u32::MAX`, so that a search over eight halvings stays
+    /// in the table and ends on a code of `0..=254`.
+    pub(crate) const THRESHOLDS: [u32; 256] = {
+        let (lo, hi) = (PAPER_LOWER.to_bits(), PAPER_UPPER.to_bits());
+        let mut t = [0u32; 256];
+        let mut k = 1;
+        while k < 255 {
+            // The least bits b in [lo, hi] with nearest(b) >= k: nearest(lo)
+            // is 0 and nearest(hi) is 254.
+            let (mut a, mut b) = (lo, hi);
+            while a < b {
+                let mid = a + (b - a) / 2;
+                if nearest_in(f32::from_bits(mid), 127, PAPER_LOWER, PAPER_UPPER) >= k as u32 {
+                    b = mid;
+                } else {
+                    a = mid + 1;
+                }
+            }
+            t[k] = a;
+            k += 1;
+        }
+        t[255] = u32::MAX;
+        t
+    };
+
+    /// The value code `k` reads as.
+    #[inline(always)]
+    pub(crate) fn decode(k: u8) -> f32 {
+        DECODE[usize::from(k)]
+    }
+
+    /// `encode(p, old, was)` of the formulas for a `p` in the clamp, by
+    /// table; `None` for a `p` outside it (NaN, negative, beyond a bound),
+    /// which the formula handles. `was` is `old`'s value, so in the clamp
+    /// too: both compare as their bits.
+    #[inline(always)]
+    pub(crate) fn encode(p: f32, old: u8, was: f32) -> Option<u8> {
+        let b = p.to_bits();
+        if !(PAPER_LOWER.to_bits()..=PAPER_UPPER.to_bits()).contains(&b) {
+            return None;
+        }
+        let mut k = 0usize;
+        let mut step = 128;
+        while step > 0 {
+            // k + step <= 255: the table's last index.
+            if THRESHOLDS[(k + step) & 255] <= b {
+                k += step;
+            }
+            step /= 2;
+        }
+        // k <= 254, as THRESHOLDS[255] is above every bit pattern in the
+        // clamp.
+        let k = k as u8;
+        let (w, o) = (was.to_bits(), old);
+        Some(if k == o && b != w {
+            if b > w && k < 254 {
+                k + 1
+            } else if b < w && k > 0 {
+                k - 1
+            } else {
+                k
+            }
+        } else {
+            k
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The P8 tables give the formulas' bits: every code's value, and the
+    /// code of every 427th `f32` in the paper's clamp (390,000 values; every
+    /// one of its 167 million with `CPM_EXHAUSTIVE=1`), of each threshold
+    /// and its neighbours, for several old codes.
+    #[test]
+    fn paper8_tables_match_the_formulas() {
+        let c = Clamp::PAPER;
+        for k in 0..=255u8 {
+            assert_eq!(
+                paper8::decode(k).to_bits(),
+                decode(u32::from(k), 127, &c).to_bits(),
+                "{k}"
+            );
+        }
+        let check = |p: f32| {
+            for old in [0u8, 1, 126, 127, 128, 253, 254, 255] {
+                let was = decode(u32::from(old), 127, &c);
+                let want = encode(p, u32::from(old), was, 127, &c);
+                assert_eq!(paper8::encode(p, old, was).map(u32::from), Some(want), "{p:e} {old}");
+            }
+            // And the code itself (old is the code: the step rule).
+            let k = nearest_in(p, 127, c.lower(), c.upper());
+            let old = k as u8;
+            let was = decode(k, 127, &c);
+            assert_eq!(
+                paper8::encode(p, old, was).map(u32::from),
+                Some(encode(p, k, was, 127, &c)),
+                "{p:e}"
+            );
+        };
+        let (lo, hi) = (c.lower().to_bits(), c.upper().to_bits());
+        extern crate std;
+        let stride = if std::env::var_os("CPM_EXHAUSTIVE").is_some() {
+            1
+        } else {
+            427
+        };
+        let mut b = lo;
+        while b <= hi {
+            check(f32::from_bits(b));
+            b += stride;
+        }
+        for &t in &paper8::THRESHOLDS[1..255] {
+            for d in 0..4 {
+                check(f32::from_bits((t - d).max(lo)));
+                check(f32::from_bits((t + d).min(hi)));
+            }
+        }
+        for k in 0..=255u8 {
+            check(paper8::decode(k));
+        }
+        check(c.lower());
+        check(c.upper());
+        check(0.5);
+        // Outside the clamp the formula decides.
+        for p in [f32::NAN, -0.0, 0.0, -1.0, 2.0, 1.0, 5e-7] {
+            assert_eq!(paper8::encode(p, 3, paper8::decode(3)), None, "{p}");
+        }
+        // The thresholds ascend (the search needs it).
+        assert!(paper8::THRESHOLDS.windows(2).all(|w| w[0] <= w[1]));
+    }
 
     fn codes<C: Cell>(n: u32, make: impl Fn(u32) -> C) {
         let c = Clamp::PAPER;

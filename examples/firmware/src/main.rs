@@ -188,6 +188,25 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
     // the script's map (its results are printed above).
     let (geometry, clamp) = (map.geometry(), map.clamp());
     let (_, placing) = measure(&mut clock, |_| map.place(geometry, clamp));
+    // The script's first rig cycles again, on that freshly placed map: a
+    // robot's first cycles, where no touched cell is on a bound yet (the
+    // cycles above run on the script's map, where most are).
+    let (mut fresh_first, mut fresh_sum, mut fresh_n) = (0u64, 0u64, 0u64);
+    for (robot, readings) in script::CYCLES.iter() {
+        if fresh_n == FRESH_CYCLES {
+            break;
+        }
+        let start = clock.now();
+        let report = one_cycle(&rig, &mut map, *robot, readings);
+        let t = clock.since(start);
+        if report.is_some() {
+            if fresh_n == 0 {
+                fresh_first = t;
+            }
+            fresh_sum += t;
+            fresh_n += 1;
+        }
+    }
     let instr = |ticks: u64| clock.instructions(ticks);
     out(line
         .str("measure: clock ")
@@ -242,6 +261,15 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
         .str(" readings")
         .end());
     out(line
+        .str("measure: instructions per rig cycle on a fresh map mean ")
+        .dec64(instr(fresh_sum).checked_div(fresh_n).unwrap_or(0))
+        .str(" first ")
+        .dec64(instr(fresh_first))
+        .str(" over the first ")
+        .dec64(fresh_n)
+        .str(" cycles")
+        .end());
+    out(line
         .str("measure: instructions place ")
         .dec64(instr(placing.ticks))
         .str(" for ")
@@ -261,6 +289,10 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
         .end());
     true
 }
+
+/// Accepted rig cycles of the script measured again on a fresh map.
+#[cfg(not(any(feature = "baseline", feature = "footprint")))]
+const FRESH_CYCLES: u64 = 5;
 
 /// One rig cycle, not inlined so that its stack is its own frame and below.
 #[cfg(not(any(feature = "baseline", feature = "footprint")))]
