@@ -490,7 +490,11 @@ mod tests {
             for old in [0u8, 1, 126, 127, 128, 253, 254, 255] {
                 let was = decode(u32::from(old), 127, &c);
                 let want = encode(p, u32::from(old), was, 127, &c);
-                assert_eq!(paper8::encode(p, old, was).map(u32::from), Some(want), "{p:e} {old}");
+                assert_eq!(
+                    paper8::encode(p, old, was).map(u32::from),
+                    Some(want),
+                    "{p:e} {old}"
+                );
             }
             // And the code itself (old is the code: the step rule).
             let k = nearest_in(p, 127, c.lower(), c.upper());
