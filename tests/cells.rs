@@ -169,6 +169,22 @@ fn the_stated_bound_and_its_far_case() {
     assert_eq!(p_star(0.499, s8), 0.5);
     let (w, _) = follow::<P8>(0.499, 127, 127);
     assert!((w - 0.3757).abs() < 1e-3, "{w}");
+    // The second far case: from the lower bound, readings of q = 0.9 take
+    // an f32 cell over 0.5 in 7 readings and a P8 cell in 4.
+    let c = Clamp::PAPER;
+    let (mut f, mut cell, mut nf, mut n8) = (c.lower(), P8(0), 0, 0);
+    for k in 1..=10 {
+        f = c.fuse(f, 0.9);
+        let was = cell.read(&c);
+        cell = P8::write(c.fuse(was, 0.9), cell, was, &c);
+        if nf == 0 && f > 0.5 {
+            nf = k;
+        }
+        if n8 == 0 && cell.read(&c) > 0.5 {
+            n8 = k;
+        }
+    }
+    assert_eq!((nf, n8), (7, 4));
     // Long runs of the recommended laser's free evidence, both ways.
     for q in [0.48f32, 0.52] {
         let (w, b) = follow::<P8>(q, 5_000, 127);
