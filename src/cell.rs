@@ -33,8 +33,8 @@
 //! there is no solution): the width of the band next to the bound in which
 //! a reading moves a cell by less than half a code. For `P8`: `q = 0.48`
 //! (the recommended laser's free evidence) `p* = 0.025`, `q = 0.45`
-//! `0.0099`, `q = 0.3` `0.0023`, `q = 0.1` `0.0009`; for `P16` `p*` is 1/258
-//! of these (`9.8e-5` at `q = 0.48`). `tests/cells.rs` checks this bound for
+//! `0.0099`, `q = 0.3` `0.0023`, `q = 0.1` `0.0009`; for `P16` `p*` is about
+//! 1/258 of these (`9.5e-5` at `q = 0.48`). `tests/cells.rs` checks this bound for
 //! random `q` and runs of up to 2,000 readings both ways.
 //!
 //! **Where it is far from `f32`** (measured, not hidden):
@@ -50,9 +50,9 @@
 //!   bound `1e-6` holds 13.8 of log-odds that no code between 0 (`1e-6`)
 //!   and 1 (`0.0039`) can hold, so occupied readings lift the compact cell
 //!   sooner: from the bound, `q = 0.9` readings take an `f32` cell over 0.5
-//!   in 7 readings and a `P8` cell in 4. No rounding rule without hidden
-//!   state can do better; a clamp nearer 0.5 (`Clamp::new(0.01, 0.99)`)
-//!   shrinks the gap.
+//!   in 7 readings and a `P8` cell in 4 (tested). The code has no room for
+//!   that evidence; a clamp nearer 0.5 (`Clamp::new(0.01, 0.99)`) shrinks
+//!   the gap.
 //!
 //! On the shared real logs none of this shows: a `P8` map keeps 99.99 % of
 //! the `f32` map's free cells and 99.4–99.9 % of its occupied ones, at
@@ -67,7 +67,10 @@
 //! and views of such cells refuse to be made over one.
 //!
 //! Costs: a decode is a multiply-add, an encode a multiply-add and a
-//! rounding; both per visited cell of an update.
+//! rounding; both per visited cell of an update. With the `p8-tables`
+//! feature, on a core without an FPU, a `P8` cell under the paper's clamp
+//! decodes by one table load and encodes by eight integer comparisons
+//! (`paper8`, 2,048 bytes of flash, the same bits).
 
 use crate::Clamp;
 use crate::bayes::{PAPER_LOWER, PAPER_UPPER, pushes_past};
