@@ -218,11 +218,26 @@ const fn decode_in(k: u32, m: u32, lo: f32, hi: f32) -> f32 {
 /// f32 steps just below 0.5, one above), and the f32 error of a decode then
 /// encode, about half an f32 step over the step `(0.5 − lower)/m` or
 /// `(upper − 0.5)/m`, stays under a quarter code: every code round-trips.
+///
+/// On the bits, with no float operation (a soft-float call each on a
+/// Cortex-M0, whose frames deepened the rig cycle's stack): `0.5 ∓ m·2⁻²³`
+/// are exact in f32 (multiples of the f32 step on each side of 0.5), so
+/// `0.5 − lower >= m·2⁻²³` (exact by Sterbenz's lemma where it matters) is
+/// `lower <= 0.5 − m·2⁻²³`, and the bounds, not negative, order as their
+/// bits.
 #[inline(always)]
 fn holds(m: u32, clamp: &Clamp) -> bool {
-    // 2^-23 · m, exact in f32 for m < 2^24.
-    let min = m as f32 * f32::EPSILON;
-    0.5 - clamp.lower() >= min && clamp.upper() - 0.5 >= min
+    let (below, above) = limits(m);
+    clamp.lower().to_bits() <= below && clamp.upper().to_bits() >= above
+}
+
+/// The bits of `0.5 − m·2⁻²³` and `0.5 + m·2⁻²³` (for `m < 2^22`): the
+/// step below 0.5 is 2⁻²⁵ and above it 2⁻²⁴, so these are 0.5's bits
+/// minus `4m` and plus `2m`.
+#[inline(always)]
+const fn limits(m: u32) -> (u32, u32) {
+    let half = 0x3f00_0000u32;
+    (half - 4 * m, half + 2 * m)
 }
 
 /// The nearest code of `p` (NaN as 0.5), moved one step toward `p` when it
@@ -619,6 +634,11 @@ mod tests {
         }
         for (m, n) in [(127u32, 255u32), (32_767, 65_535)] {
             let min = m as f32 * f32::EPSILON;
+            let (below, above) = limits(m);
+            assert_eq!(below, (0.5 - min).to_bits());
+            assert_eq!(above, (0.5 + min).to_bits());
+            assert_eq!(f64::from(f32::from_bits(below)), 0.5 - f64::from(min));
+            assert_eq!(f64::from(f32::from_bits(above)), 0.5 + f64::from(min));
             // At the limit and a few f32 steps beyond it, on both sides.
             for k in 0..8u32 {
                 let lo = f32::from_bits((0.5 - min).to_bits() - k);
