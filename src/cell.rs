@@ -375,10 +375,10 @@ impl Cell for P8 {
 /// calls. The same bits either way (tested): only the work and the flash
 /// differ. Measured with the firmware under QEMU (`.ci/firmware`'s
 /// `m0-64-p8` and `rv-64-p8` runs, 64 × 64 maps of `P8`): the script's
-/// first five rig cycles on a fresh map 491,212 → 367,250 instructions
-/// each on average on the Cortex-M0, 293,442 → 223,363 on RISC-V; the 38
-/// rig cycles on the script's map 339,588 → 297,004 and 197,377 →
-/// 173,549; the stack of a rig cycle 660 → 668 and 500 → 516 bytes; flash
+/// first five rig cycles on a fresh map 491,212 → 366,937 instructions
+/// each on average on the Cortex-M0, 293,442 → 223,154 on RISC-V; the 38
+/// rig cycles on the script's map 339,588 → 296,677 and 197,377 →
+/// 173,340; the stack of a rig cycle 660 → 668 and 500 → 516 bytes; flash
 /// of update + rig + merge (the footprint firmware) 12,084 → 14,476 bytes
 /// on the M0 (the tables' 2,048 and 344 of code), over its 12,288-byte
 /// goal, hence a feature (RISC-V 14,972 → 17,532).
