@@ -11,24 +11,69 @@
 //! p(k) = 0.5 + (upper − 0.5) · (k − M) / M        for k >= M
 //! ```
 //!
-//! with `M = 127` for [`P8`] (a step of `0.5/127 ≈ 0.0039`) and `M = 32767`
-//! for [`P16`] (`1.5e-5`). The update computes Eq. 5 in f32 on the decoded
-//! value and stores the nearest code. **Rounding toward the evidence**: a
-//! reading whose result rounds back to the cell's old code while moving the
-//! probability moves the code one step toward the result instead, so weak
-//! evidence is never dropped (a stream of weak free readings walks a cell
-//! down one code per reading rather than leaving it where it was forever).
-//! The cost is that a very weak reading counts as at least one step; the
-//! accuracy this costs on the paper's experiment and on real logs is
-//! measured in the README. All-zero bytes are code 0; grids of compact cells
+//! with `M = 127` for [`P8`] (a step of `s = 0.5/127 ≈ 0.0039`) and
+//! `M = 32767` for [`P16`] (`s = 1.5e-5`). The update computes Eq. 5 in f32
+//! on the decoded value and stores the nearest code. **Rounding toward the
+//! evidence**: a reading whose result rounds back to the cell's old code
+//! while moving the probability moves the code one step toward the result
+//! instead, so weak evidence is never dropped (a stream of weak free
+//! readings walks a cell down one code per reading rather than leaving it
+//! where it was forever). All-zero bytes are code 0; grids of compact cells
 //! are made unknown by [`Grid::place`](crate::Grid::place) or
 //! [`GridViewMut::clear`](crate::GridViewMut::clear) like f32 grids.
 //!
+//! **How closely a compact cell follows an `f32` cell fed the same
+//! readings.** Where a reading of occupancy `q` moves a cell by at least
+//! half a code, the code follows Eq. 5; where it moves it by less, that is
+//! where `p(1 − p)·|λ(q)| < s/2` (`λ(q) = ln(q/(1 − q))`, the reading's
+//! log-odds), the code moves one step per reading, faster than the `f32`
+//! cell. So from unknown, after any number `N` of readings of one `q`
+//! (either side of 0.5), the decoded value is within `p*(q) + s` of the
+//! `f32` value, where `p*` solves `p*(1 − p*) = s / (2|λ(q)|)` (`0.5` if
+//! there is no solution): the width of the band next to the bound in which
+//! a reading moves a cell by less than half a code. For `P8`: `q = 0.48`
+//! (the recommended laser's free evidence) `p* = 0.025`, `q = 0.45`
+//! `0.0099`, `q = 0.3` `0.0023`, `q = 0.1` `0.0009`; for `P16` `p*` is about
+//! 1/258 of these (`9.5e-5` at `q = 0.48`). `tests/cells.rs` checks this bound for
+//! random `q` and runs of up to 2,000 readings both ways.
+//!
+//! **Where it is far from `f32`** (measured, not hidden):
+//! - very weak evidence, `|λ(q)| < 2s` (`q` within 0.002 of 0.5 for `P8`):
+//!   every reading is a code, so 127 readings of `q = 0.499` take a `P8`
+//!   cell from 0.5 to the lower bound, where an `f32` cell reads 0.376.
+//!   Rounding to the nearest code instead leaves the `P8` cell at 0.5
+//!   (error 0.124 there), but stops cells short of the bound everywhere
+//!   else, and leaves a cell near a
+//!   bound stuck against weak contrary evidence (a wall at 0.996 would
+//!   never clear under the laser's free readings): it was not taken.
+//! - contradicting a saturated cell: an `f32` cell on the paper's lower
+//!   bound `1e-6` holds 13.8 of log-odds that no code between 0 (`1e-6`)
+//!   and 1 (`0.0039`) can hold, so occupied readings lift the compact cell
+//!   sooner: from the bound, `q = 0.9` readings take an `f32` cell over 0.5
+//!   in 7 readings and a `P8` cell in 4 (tested). The code has no room for
+//!   that evidence; a clamp nearer 0.5 (`Clamp::new(0.01, 0.99)`) shrinks
+//!   the gap.
+//!
+//! On the shared real logs none of this shows: a `P8` map keeps 99.99 % of
+//! the `f32` map's free cells and 99.4–99.9 % of its occupied ones, at
+//! the same F1 within 0.001 (`docs/CELLS.md`).
+//!
+//! **Which clamps a compact cell can represent** ([`Cell::represents`]):
+//! both bounds at least `M · 2⁻²³` from 0.5 (`1.5e-5` for `P8`, `3.9e-3`
+//! for `P16`), so that every code decodes to its own value and encodes back
+//! to itself in `f32` (tested on clamps at the limit). Maps of compact cells
+//! under a narrower clamp refuse updates, scans, rig cycles and merges
+//! with [`Error::UnrepresentableClamp`](crate::Error::UnrepresentableClamp),
+//! and views of such cells refuse to be made over one.
+//!
 //! Costs: a decode is a multiply-add, an encode a multiply-add and a
-//! rounding; both per visited cell of an update.
+//! rounding; both per visited cell of an update. With the `p8-tables`
+//! feature, on a core without an FPU, a `P8` cell under the paper's clamp
+//! decodes by one table load and encodes by eight integer comparisons
+//! (`paper8`, 2,048 bytes of flash, the same bits).
 
 use crate::Clamp;
-use crate::bayes::pushes_past;
+use crate::bayes::{PAPER_LOWER, PAPER_UPPER, pushes_past};
 
 mod sealed {
     pub trait Sealed {}
@@ -53,6 +98,10 @@ pub trait Cell: Copy + PartialEq + core::fmt::Debug + sealed::Sealed {
     /// one step toward `p` if it would otherwise stay `old` although
     /// `p != was`.
     fn write(p: f32, old: Self, was: f32, clamp: &Clamp) -> Self;
+    /// Whether this cell type can hold `clamp`: always for `f32`; for a
+    /// compact cell with `M` codes a side, both bounds at least `M · 2⁻²³`
+    /// from 0.5 (see the module docs). Two comparisons.
+    fn represents(clamp: &Clamp) -> bool;
     /// Whether the cell is stored on `clamp`'s lower bound, on the stored
     /// form, before any read: the bound's own bits for `f32` (a value
     /// stored out of range is not on the bound, and the update writes the
@@ -88,6 +137,11 @@ impl Cell for f32 {
     #[inline(always)]
     fn write(p: f32, _old: Self, _was: f32, _clamp: &Clamp) -> Self {
         p
+    }
+
+    #[inline(always)]
+    fn represents(_clamp: &Clamp) -> bool {
+        true
     }
 
     #[inline(always)]
@@ -142,7 +196,13 @@ pub(crate) fn fuse_evidence_unskipped<C: Cell>(cell: &mut C, q: f32, clamp: &Cla
 /// Shared quantizer of the compact cells: `M` codes on each side of 0.5.
 #[inline(always)]
 fn decode(k: u32, m: u32, clamp: &Clamp) -> f32 {
-    let (lo, hi) = (clamp.lower(), clamp.upper());
+    decode_in(k, m, clamp.lower(), clamp.upper())
+}
+
+/// [`decode`] with the bounds `lo`, `hi` given: a `const fn`, so that the
+/// tables below come out of the same arithmetic.
+#[inline(always)]
+const fn decode_in(k: u32, m: u32, lo: f32, hi: f32) -> f32 {
     if k == m {
         0.5
     } else if k < m {
@@ -153,11 +213,46 @@ fn decode(k: u32, m: u32, clamp: &Clamp) -> f32 {
     }
 }
 
+/// Whether a quantizer of `m` codes a side holds `clamp`: both bounds at
+/// least `m · 2⁻²³` from 0.5. Then the code step is at least `2⁻²³` (two
+/// f32 steps just below 0.5, one above), and the f32 error of a decode then
+/// encode, about half an f32 step over the step `(0.5 − lower)/m` or
+/// `(upper − 0.5)/m`, stays under a quarter code: every code round-trips.
+///
+/// On the bits, with no float operation (a soft-float call each on a
+/// Cortex-M0, whose frames deepened the rig cycle's stack): `0.5 ∓ m·2⁻²³`
+/// are exact in f32 (multiples of the f32 step on each side of 0.5), so
+/// `0.5 − lower >= m·2⁻²³` (exact by Sterbenz's lemma where it matters) is
+/// `lower <= 0.5 − m·2⁻²³`, and the bounds, not negative, order as their
+/// bits.
+#[inline(always)]
+fn holds(m: u32, clamp: &Clamp) -> bool {
+    let (below, above) = limits(m);
+    clamp.lower().to_bits() <= below && clamp.upper().to_bits() >= above
+}
+
+/// The bits of `0.5 − m·2⁻²³` and `0.5 + m·2⁻²³` (for `m < 2^22`): the
+/// step below 0.5 is 2⁻²⁵ and above it 2⁻²⁴, so these are 0.5's bits
+/// minus `4m` and plus `2m`.
+#[inline(always)]
+const fn limits(m: u32) -> (u32, u32) {
+    let half = 0x3f00_0000u32;
+    (half - 4 * m, half + 2 * m)
+}
+
 /// The nearest code of `p` (NaN as 0.5), moved one step toward `p` when it
 /// would stay `old` although `p != was`.
 #[inline(always)]
 fn encode(p: f32, old: u32, was: f32, m: u32, clamp: &Clamp) -> u32 {
-    let (lo, hi) = (clamp.lower(), clamp.upper());
+    let k = nearest_in(p, m, clamp.lower(), clamp.upper());
+    toward(k, old, p, was, m)
+}
+
+/// The nearest code of `p` (NaN as 0.5) for the bounds `lo`, `hi`: the
+/// encoder's arithmetic, a `const fn` for the tables below. Monotone in
+/// `p` (each operation is), which the threshold table relies on.
+#[inline(always)]
+const fn nearest_in(p: f32, m: u32, lo: f32, hi: f32) -> u32 {
     let mf = m as f32;
     let x = if p.is_nan() {
         mf
@@ -170,7 +265,13 @@ fn encode(p: f32, old: u32, was: f32, m: u32, clamp: &Clamp) -> u32 {
     };
     // In [0, 2M]: the cast is exact after rounding half up.
     let k = (x + 0.5) as u32;
-    let k = if k > 2 * m { 2 * m } else { k };
+    if k > 2 * m { 2 * m } else { k }
+}
+
+/// Rounding toward the evidence: the nearest code `k` moved one step
+/// toward `p` when it is the old code although `p != was`.
+#[inline(always)]
+fn toward(k: u32, old: u32, p: f32, was: f32, m: u32) -> u32 {
     if k == old && p != was {
         if p > was && k < 2 * m {
             k + 1
@@ -211,6 +312,11 @@ impl Cell for P16 {
     }
 
     #[inline(always)]
+    fn represents(clamp: &Clamp) -> bool {
+        holds(32_767, clamp)
+    }
+
+    #[inline(always)]
     fn on_lower(self, _clamp: &Clamp) -> bool {
         self.0 == 0
     }
@@ -228,13 +334,27 @@ impl Cell for P8 {
 
     #[inline(always)]
     fn read(self, clamp: &Clamp) -> f32 {
+        if P8_TABLES && is_paper(clamp) {
+            return paper8::decode(self.0);
+        }
         decode(u32::from(self.0), 127, clamp)
     }
 
     #[inline(always)]
     fn write(p: f32, old: Self, was: f32, clamp: &Clamp) -> Self {
+        if P8_TABLES
+            && is_paper(clamp)
+            && let Some(k) = paper8::encode(p, old.0, was)
+        {
+            return P8(k);
+        }
         let k = encode(p, u32::from(old.0), was, 127, clamp);
         P8(u8::try_from(k).unwrap_or(u8::MAX))
+    }
+
+    #[inline(always)]
+    fn represents(clamp: &Clamp) -> bool {
+        holds(127, clamp)
     }
 
     #[inline(always)]
@@ -248,9 +368,195 @@ impl Cell for P8 {
     }
 }
 
+/// Whether [`P8`] cells under the paper's clamp read and write through
+/// the tables of [`paper8`]: with the `p8-tables` feature, on cores without
+/// an FPU ([`crate::bayes::SOFT_FLOAT`]), where the decode's division and
+/// the encode's division, multiplication and comparisons are soft-float
+/// calls. The same bits either way (tested): only the work and the flash
+/// differ. Measured with the firmware under QEMU (`.ci/firmware`'s
+/// `m0-64-p8` and `rv-64-p8` runs, 64 × 64 maps of `P8`): the script's
+/// first five rig cycles on a fresh map 491,212 → 366,937 instructions
+/// each on average on the Cortex-M0, 293,442 → 223,154 on RISC-V; the 38
+/// rig cycles on the script's map 339,588 → 296,677 and 197,377 →
+/// 173,340; the stack of a rig cycle 660 → 668 and 500 → 516 bytes; flash
+/// of update + rig + merge (the footprint firmware) 12,084 → 14,476 bytes
+/// on the M0 (the tables' 2,048 and 344 of code), over its 12,288-byte
+/// goal, hence a feature (RISC-V 14,972 → 17,532).
+const P8_TABLES: bool = crate::bayes::SOFT_FLOAT && cfg!(feature = "p8-tables");
+
+/// Whether `clamp` is [`Clamp::PAPER`], on the bits: two integer
+/// comparisons.
+#[inline(always)]
+fn is_paper(clamp: &Clamp) -> bool {
+    clamp.lower().to_bits() == PAPER_LOWER.to_bits()
+        && clamp.upper().to_bits() == PAPER_UPPER.to_bits()
+}
+
+/// [`P8`] under the paper's clamp by table, bit for bit what the formulas
+/// give: a decode is one load from [`paper8::DECODE`] (256 `f32`, 1,024
+/// bytes of flash), an encode a binary search of eight integer comparisons
+/// in [`paper8::THRESHOLDS`] (256 `u32`, 1,024 bytes), both built at
+/// compile time from the formulas' own arithmetic (`decode_in`,
+/// `nearest_in`). In place of a decode's conversion, division,
+/// multiplication and addition and an encode's subtraction, division,
+/// multiplication, addition, conversion and comparisons, which on a
+/// Cortex-M0 are soft-float calls.
+pub(crate) mod paper8 {
+    use super::{decode_in, nearest_in};
+    use crate::bayes::{PAPER_LOWER, PAPER_UPPER};
+
+    /// `DECODE[k]`: the value code `k` reads as (code 255 as the upper
+    /// bound, as the formula has it).
+    pub(crate) const DECODE: [f32; 256] = {
+        let mut t = [0.0f32; 256];
+        let mut k = 0;
+        while k < 256 {
+            t[k] = decode_in(k as u32, 127, PAPER_LOWER, PAPER_UPPER);
+            k += 1;
+        }
+        t
+    };
+
+    /// `THRESHOLDS[k]`, `1 <= k <= 254`: the bits of the least `f32` in
+    /// the clamp whose nearest code is at least `k` (positive floats order
+    /// as their bits, and the nearest code is monotone in `p`). `[0]` is 0
+    /// and `[255]` `u32::MAX`, so that a search over eight halvings stays
+    /// in the table and ends on a code of `0..=254`.
+    pub(crate) const THRESHOLDS: [u32; 256] = {
+        let (lo, hi) = (PAPER_LOWER.to_bits(), PAPER_UPPER.to_bits());
+        let mut t = [0u32; 256];
+        let mut k = 1;
+        while k < 255 {
+            // The least bits b in [lo, hi] with nearest(b) >= k: nearest(lo)
+            // is 0 and nearest(hi) is 254.
+            let (mut a, mut b) = (lo, hi);
+            while a < b {
+                let mid = a + (b - a) / 2;
+                if nearest_in(f32::from_bits(mid), 127, PAPER_LOWER, PAPER_UPPER) >= k as u32 {
+                    b = mid;
+                } else {
+                    a = mid + 1;
+                }
+            }
+            t[k] = a;
+            k += 1;
+        }
+        t[255] = u32::MAX;
+        t
+    };
+
+    /// The value code `k` reads as.
+    #[inline(always)]
+    pub(crate) fn decode(k: u8) -> f32 {
+        DECODE[usize::from(k)]
+    }
+
+    /// `encode(p, old, was)` of the formulas for a `p` in the clamp, by
+    /// table; `None` for a `p` outside it (NaN, negative, beyond a bound),
+    /// which the formula handles. `was` is `old`'s value, so in the clamp
+    /// too: both compare as their bits.
+    #[inline(always)]
+    pub(crate) fn encode(p: f32, old: u8, was: f32) -> Option<u8> {
+        let b = p.to_bits();
+        if !(PAPER_LOWER.to_bits()..=PAPER_UPPER.to_bits()).contains(&b) {
+            return None;
+        }
+        let mut k = 0usize;
+        let mut step = 128;
+        while step > 0 {
+            // k + step <= 255: the table's last index.
+            if THRESHOLDS[(k + step) & 255] <= b {
+                k += step;
+            }
+            step /= 2;
+        }
+        // k <= 254, as THRESHOLDS[255] is above every bit pattern in the
+        // clamp.
+        let k = k as u8;
+        let (w, o) = (was.to_bits(), old);
+        Some(if k == o && b != w {
+            if b > w && k < 254 {
+                k + 1
+            } else if b < w && k > 0 {
+                k - 1
+            } else {
+                k
+            }
+        } else {
+            k
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The P8 tables give the formulas' bits: every code's value, and the
+    /// code of every 427th `f32` in the paper's clamp (390,000 values; every
+    /// one of its 167 million with `CPM_EXHAUSTIVE=1`), of each threshold
+    /// and its neighbours, for several old codes.
+    #[test]
+    fn paper8_tables_match_the_formulas() {
+        let c = Clamp::PAPER;
+        for k in 0..=255u8 {
+            assert_eq!(
+                paper8::decode(k).to_bits(),
+                decode(u32::from(k), 127, &c).to_bits(),
+                "{k}"
+            );
+        }
+        let check = |p: f32| {
+            for old in [0u8, 1, 126, 127, 128, 253, 254, 255] {
+                let was = decode(u32::from(old), 127, &c);
+                let want = encode(p, u32::from(old), was, 127, &c);
+                assert_eq!(
+                    paper8::encode(p, old, was).map(u32::from),
+                    Some(want),
+                    "{p:e} {old}"
+                );
+            }
+            // And the code itself (old is the code: the step rule).
+            let k = nearest_in(p, 127, c.lower(), c.upper());
+            let old = k as u8;
+            let was = decode(k, 127, &c);
+            assert_eq!(
+                paper8::encode(p, old, was).map(u32::from),
+                Some(encode(p, k, was, 127, &c)),
+                "{p:e}"
+            );
+        };
+        let (lo, hi) = (c.lower().to_bits(), c.upper().to_bits());
+        extern crate std;
+        let stride = if std::env::var_os("CPM_EXHAUSTIVE").is_some() {
+            1
+        } else {
+            427
+        };
+        let mut b = lo;
+        while b <= hi {
+            check(f32::from_bits(b));
+            b += stride;
+        }
+        for &t in &paper8::THRESHOLDS[1..255] {
+            for d in 0..4 {
+                check(f32::from_bits((t - d).max(lo)));
+                check(f32::from_bits((t + d).min(hi)));
+            }
+        }
+        for k in 0..=255u8 {
+            check(paper8::decode(k));
+        }
+        check(c.lower());
+        check(c.upper());
+        check(0.5);
+        // Outside the clamp the formula decides.
+        for p in [f32::NAN, -0.0, 0.0, -1.0, 2.0, 1.0, 5e-7] {
+            assert_eq!(paper8::encode(p, 3, paper8::decode(3)), None, "{p}");
+        }
+        // The thresholds ascend (the search needs it).
+        assert!(paper8::THRESHOLDS.windows(2).all(|w| w[0] <= w[1]));
+    }
 
     fn codes<C: Cell>(n: u32, make: impl Fn(u32) -> C) {
         let c = Clamp::PAPER;
@@ -310,6 +616,49 @@ mod tests {
         let p = c.fuse(0.5, q);
         let nearest = ((p - c.lower()) / (0.5 - c.lower()) * 127.0 + 0.5) as u8;
         assert_eq!(nearest, 127);
+    }
+
+    /// The representable clamps: every code round-trips at the limit, and
+    /// the limit is where round trips start to fail for `P16`.
+    #[test]
+    fn clamps_at_the_limit_round_trip() {
+        fn trips<C: Cell>(n: u32, make: impl Fn(u32) -> C, c: &Clamp) -> bool {
+            let mut prev = -1.0f32;
+            (0..n).all(|k| {
+                let cell = make(k);
+                let p = cell.read(c);
+                let ok = p > prev && C::write(p, C::UNKNOWN, 0.5, c) == cell;
+                prev = p;
+                ok
+            })
+        }
+        for (m, n) in [(127u32, 255u32), (32_767, 65_535)] {
+            let min = m as f32 * f32::EPSILON;
+            let (below, above) = limits(m);
+            assert_eq!(below, (0.5 - min).to_bits());
+            assert_eq!(above, (0.5 + min).to_bits());
+            assert_eq!(f64::from(f32::from_bits(below)), 0.5 - f64::from(min));
+            assert_eq!(f64::from(f32::from_bits(above)), 0.5 + f64::from(min));
+            // At the limit and a few f32 steps beyond it, on both sides.
+            for k in 0..8u32 {
+                let lo = f32::from_bits((0.5 - min).to_bits() - k);
+                let hi = f32::from_bits((0.5 + min).to_bits() + k);
+                let c = Clamp::new(lo, hi).unwrap();
+                assert!(holds(m, &c), "{m} {lo} {hi}");
+                if m == 127 {
+                    assert!(trips(n, |k| P8(k as u8), &c), "P8 {lo} {hi}");
+                } else {
+                    assert!(trips(n, |k| P16(k as u16), &c), "P16 {lo} {hi}");
+                }
+            }
+            let narrow = Clamp::new(0.5 - min / 2.0, 0.5 + min).unwrap();
+            assert!(!holds(m, &narrow));
+        }
+        // Where P16 round trips fail, P16 does not claim the clamp.
+        let c = Clamp::new(0.499, 0.501).unwrap();
+        assert!(!trips(65_535, |k| P16(k as u16), &c));
+        assert!(!P16::represents(&c) && P8::represents(&c) && f32::represents(&c));
+        assert!(P16::represents(&Clamp::PAPER) && P8::represents(&Clamp::PAPER));
     }
 
     /// A cell stored on a bound that the reading pushes against is left
