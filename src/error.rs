@@ -8,7 +8,27 @@ use core::fmt;
 /// Why a call was refused. The map, pattern or rig it was called on is
 /// unchanged.
 ///
-/// Size: 12 bytes (two `usize` payloads on 32-bit targets).
+/// An error of one sensor of a rig or one beam of a scan says which:
+/// [`Error::Sensor`] and [`Error::Beam`] carry the index and the
+/// [`Fault`]; [`Error::cause`] gives the plain variant (`Error::NonFinite`,
+/// ...) whatever the context, [`Error::index`] the index.
+///
+/// Size: 12 bytes on 32-bit targets (a tag and two `usize` payloads; checked
+/// at compile time by the thumb builds), 24 on 64-bit hosts. It is `Copy`.
+///
+/// # Examples
+/// ```
+/// use cpm::{Error, Fault, FieldOfView, Geometry, Grid, Pattern, Pose};
+/// let beam = FieldOfView::new(5.0, 1f32.to_radians(), 0.0)?;
+/// let p: Pattern<512> = Pattern::new(&beam, 0.1, 1)?;
+/// let mut map: Grid<64, 64> = Grid::new(Geometry::new(0.1, 0.0, 0.0)?);
+/// let e = map.update_scan(&p, Pose::new(3.2, 3.2, 0.0), 0.0, 0.01, &[2.0, -1.0, 2.0]);
+/// assert_eq!(e, Err(Error::Beam { index: 1, fault: Fault::NegativeRange }));
+/// let e = e.unwrap_err();
+/// assert_eq!((e.cause(), e.index()), (Error::NegativeRange, Some(1)));
+/// assert_eq!(e.to_string(), "beam 1 of the scan: a range reading is negative");
+/// # Ok::<(), cpm::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Error {
@@ -33,13 +53,36 @@ pub enum Error {
         /// Entries the buffer holds.
         capacity: usize,
     },
-    /// A pattern was built for a different cell size than the grid's.
+    /// A pattern does not match the grid it is applied to: it was built for
+    /// another cell size, or it is [empty](crate::Pattern::empty). (Two grids
+    /// of different cell sizes are [`Error::GeometryMismatch`]; a grid not
+    /// placed yet is [`Error::NotPlaced`].)
     CellSizeMismatch,
     /// The pose puts the sensor (for a single reading) or the robot (for a
     /// rig) outside the map.
     PoseOffMap,
-    /// Two grids differ in width, height, cell size or origin.
+    /// Two grids differ in width, height, cell size or origin (for a window
+    /// merge: in cell size), or one of them is not placed yet.
     GeometryMismatch,
+    /// The grid is not placed in the world yet ([`crate::Grid::unplaced`]):
+    /// [`crate::Grid::place`] it before updating it.
+    NotPlaced,
+    /// Sensor `index` of a rig was refused: its reading, or its pattern
+    /// (which does not match the grid). The whole cycle is refused.
+    Sensor {
+        /// The sensor's index in the rig (the order of `Rig::add`).
+        index: usize,
+        /// What was wrong with it.
+        fault: Fault,
+    },
+    /// Beam `index` of a scan (counted from 0, the beam at `start`) has a
+    /// bad reading. The whole scan is refused.
+    Beam {
+        /// The beam's index in the readings.
+        index: usize,
+        /// What was wrong with its reading.
+        fault: Fault,
+    },
     /// A merge offset puts part of the window outside the map.
     WindowOffMap,
     /// A buffer's length does not match the grid's width × height, or a
@@ -67,6 +110,78 @@ pub enum Error {
     CoordinateOutOfRange,
 }
 
+/// What was wrong with one sensor of a rig or one beam of a scan
+/// ([`Error::Sensor`], [`Error::Beam`]). One byte.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Fault {
+    /// The reading is NaN or infinite ([`Error::NonFinite`]).
+    NonFinite,
+    /// The reading is negative ([`Error::NegativeRange`]).
+    NegativeRange,
+    /// The sensor's pattern does not match the grid
+    /// ([`Error::CellSizeMismatch`]).
+    CellSizeMismatch,
+}
+
+impl Fault {
+    /// The plain error of this fault.
+    pub const fn error(self) -> Error {
+        match self {
+            Fault::NonFinite => Error::NonFinite,
+            Fault::NegativeRange => Error::NegativeRange,
+            Fault::CellSizeMismatch => Error::CellSizeMismatch,
+        }
+    }
+
+    /// The fault of a plain error, if it is one a sensor or beam can have.
+    const fn of(e: Error) -> Option<Fault> {
+        match e {
+            Error::NonFinite => Some(Fault::NonFinite),
+            Error::NegativeRange => Some(Fault::NegativeRange),
+            Error::CellSizeMismatch => Some(Fault::CellSizeMismatch),
+            _ => None,
+        }
+    }
+}
+
+impl Error {
+    /// The plain error without its sensor or beam: `Error::NonFinite` for
+    /// `Error::Sensor { fault: Fault::NonFinite, .. }`, the error itself
+    /// for every other variant.
+    pub const fn cause(self) -> Error {
+        match self {
+            Error::Sensor { fault, .. } | Error::Beam { fault, .. } => fault.error(),
+            e => e,
+        }
+    }
+
+    /// The index of the sensor or beam the error is about, if any.
+    pub const fn index(self) -> Option<usize> {
+        match self {
+            Error::Sensor { index, .. } | Error::Beam { index, .. } => Some(index),
+            _ => None,
+        }
+    }
+
+    /// `e` as the error of sensor `index` of a rig (unchanged if it is not
+    /// a fault a sensor can have).
+    pub(crate) const fn at_sensor(index: usize, e: Error) -> Error {
+        match Fault::of(e) {
+            Some(fault) => Error::Sensor { index, fault },
+            None => e,
+        }
+    }
+
+    /// `e` as the error of beam `index` of a scan.
+    pub(crate) const fn at_beam(index: usize, e: Error) -> Error {
+        match Fault::of(e) {
+            Some(fault) => Error::Beam { index, fault },
+            None => e,
+        }
+    }
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -82,11 +197,20 @@ impl fmt::Display for Error {
                 f,
                 "the pattern needs {needed} entries but its buffer holds {capacity}"
             ),
-            Error::CellSizeMismatch => {
-                f.write_str("the pattern was built for another cell size than the grid's")
-            }
+            Error::CellSizeMismatch => f.write_str(
+                "the pattern is empty or was built for another cell size than the grid's",
+            ),
             Error::PoseOffMap => f.write_str("the pose is outside the map"),
-            Error::GeometryMismatch => f.write_str("the grids differ in size, cell size or origin"),
+            Error::GeometryMismatch => {
+                f.write_str("the grids differ in size, cell size or origin, or one is not placed")
+            }
+            Error::NotPlaced => f.write_str("the grid is not placed yet (Grid::place it first)"),
+            Error::Sensor { index, fault } => {
+                write!(f, "sensor {index} of the rig: {}", fault.error())
+            }
+            Error::Beam { index, fault } => {
+                write!(f, "beam {index} of the scan: {}", fault.error())
+            }
             Error::WindowOffMap => f.write_str("the window does not fit inside the map"),
             Error::InvalidDimensions => {
                 f.write_str("the grid dimensions or buffer length are invalid")
@@ -134,5 +258,26 @@ mod tests {
             got: 7,
         };
         assert!(e.to_string().contains('8') && e.to_string().contains('7'));
+        let e = Error::Sensor {
+            index: 3,
+            fault: Fault::NonFinite,
+        };
+        assert_eq!(
+            e.to_string(),
+            "sensor 3 of the rig: a number is NaN or infinite"
+        );
+        assert_eq!((e.cause(), e.index()), (Error::NonFinite, Some(3)));
+        assert_eq!(Error::NotPlaced.cause(), Error::NotPlaced);
+        assert_eq!(Error::NotPlaced.index(), None);
+        // Only sensor faults take a context.
+        assert_eq!(Error::at_sensor(2, Error::PoseOffMap), Error::PoseOffMap);
+        assert_eq!(
+            Error::at_beam(5, Error::CellSizeMismatch),
+            Error::Beam {
+                index: 5,
+                fault: Fault::CellSizeMismatch
+            }
+        );
+        assert!(core::mem::size_of::<Fault>() == 1);
     }
 }

@@ -129,7 +129,7 @@ pub mod wire;
 pub use bayes::{Clamp, PAPER_LOWER, PAPER_UPPER, bayes_update};
 pub use cell::{Cell, P8, P16};
 pub use classify::{Class, Measurement, Reading, classify, occupancy};
-pub use error::Error;
+pub use error::{Error, Fault};
 pub use fov::{BelowMinRange, FieldOfView, MAX_RANGE, NoEcho};
 pub use grid::{
     AsGrid, AsGridMut, Counts, Geometry, Grid, GridView, GridViewMut, MAX_CELL_SIZE,
@@ -175,15 +175,29 @@ macro_rules! geometry {
 }
 
 /// A [`FieldOfView`] checked at compile time: `field_of_view!(max_range,
-/// angle_rad, min_range)`.
+/// angle_rad, min_range)`, optionally followed by `; no_echo = <NoEcho>`
+/// ([`FieldOfView::with_no_echo`]) and `no_return_at = <metres>`
+/// ([`FieldOfView::with_no_return_at`]), in that order, each optional.
 ///
 /// ```
-/// const LASER: cpm::FieldOfView = cpm::field_of_view!(10.0, 1.0f32.to_radians(), 0.05);
-/// assert_eq!(LASER.max_range(), 10.0);
+/// use cpm::NoEcho;
+/// const BEAM: cpm::FieldOfView = cpm::field_of_view!(10.0, 1.0f32.to_radians(), 0.05);
+/// assert_eq!(BEAM.max_range(), 10.0);
+/// // A laser that reports "no return" as 81.9 m, mapped to 30 m.
+/// const LASER: cpm::FieldOfView = cpm::field_of_view!(30.0, 0.5f32.to_radians(), 0.05;
+///     no_echo = NoEcho::Ignore, no_return_at = 81.9);
+/// assert_eq!((LASER.no_echo(), LASER.no_return_at()), (NoEcho::Ignore, 81.9));
+/// const SONAR: cpm::FieldOfView = cpm::field_of_view!(2.0, 0.35, 0.5; no_echo = NoEcho::FreeUpTo(1.0));
+/// assert_eq!(SONAR.no_return_at(), 2.0);
 /// ```
 ///
 /// ```compile_fail
 /// const BAD: cpm::FieldOfView = cpm::field_of_view!(-1.0, 0.3, 0.0);
+/// ```
+///
+/// ```compile_fail
+/// use cpm::NoEcho;
+/// const BAD: cpm::FieldOfView = cpm::field_of_view!(2.0, 0.3, 0.0; no_echo = NoEcho::FreeUpTo(-1.0));
 /// ```
 #[macro_export]
 macro_rules! field_of_view {
@@ -193,6 +207,25 @@ macro_rules! field_of_view {
                 Ok(f) => f,
                 Err(_) => panic!("invalid cpm::FieldOfView (see FieldOfView::new for the bounds)"),
             }
+        }
+    };
+    ($max_range:expr, $angle:expr, $min_range:expr;
+        $(no_echo = $no_echo:expr)? $(, no_return_at = $at:expr)? $(,)?) => {
+        const {
+            let f = $crate::field_of_view!($max_range, $angle, $min_range);
+            $(
+                let f = match f.with_no_echo($no_echo) {
+                    Ok(f) => f,
+                    Err(_) => panic!("invalid cpm::NoEcho (see FieldOfView::with_no_echo)"),
+                };
+            )?
+            $(
+                let f = match f.with_no_return_at($at) {
+                    Ok(f) => f,
+                    Err(_) => panic!("invalid no-return reading (see FieldOfView::with_no_return_at)"),
+                };
+            )?
+            f
         }
     };
 }

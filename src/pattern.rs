@@ -131,15 +131,45 @@ pub struct PatternSpec {
     pub cell_size: f32,
     /// The oversampling factor `K` (1 = the paper's SOP).
     pub oversample: u32,
+    /// The free and occupied floors of [`Pattern::limit_trust`] that a
+    /// pattern built from this spec starts with (`(0.0, 0.0)`: full trust,
+    /// the paper's Eq. 3). Checked when the pattern is built.
+    pub trust: (f32, f32),
 }
 
 impl PatternSpec {
-    /// The parameters of a pattern.
+    /// The parameters of a pattern, with full trust (the paper's model).
     pub const fn new(fov: FieldOfView, cell_size: f32, oversample: u32) -> Self {
         PatternSpec {
             fov,
             cell_size,
             oversample,
+            trust: (0.0, 0.0),
+        }
+    }
+
+    /// The same spec whose patterns start with [`Pattern::limit_trust`]`(free,
+    /// occupied)`: a whole sensor setting in one `const`. The floors are
+    /// checked when a pattern is built from the spec (as
+    /// [`Pattern::limit_trust`] checks them).
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{FieldOfView, NoEcho, Pattern, PatternSpec};
+    /// // A 2-D laser's 1° beam, 30 m, 81.9 m meaning "no return".
+    /// const BEAM: FieldOfView = cpm::field_of_view!(30.0, 0.0174533, 0.05;
+    ///     no_echo = NoEcho::Ignore, no_return_at = 81.9);
+    /// const LASER: PatternSpec = PatternSpec::new(BEAM, 0.1, 2).with_trust(0.45, 0.36);
+    /// let p = Pattern::<{ LASER.capacity() }>::from_spec(&LASER)?;
+    /// assert_eq!(p.trust(), (0.45, 0.36));
+    /// let bad = PatternSpec::new(BEAM, 0.1, 2).with_trust(0.6, 0.0);
+    /// assert!(Pattern::<{ LASER.capacity() }>::from_spec(&bad).is_err());
+    /// # Ok::<(), cpm::Error>(())
+    /// ```
+    pub const fn with_trust(self, free: f32, occupied: f32) -> Self {
+        PatternSpec {
+            trust: (free, occupied),
+            ..self
         }
     }
 
@@ -267,7 +297,9 @@ impl<'a> PatternSlice<'a> {
     /// # Errors
     /// As [`Pattern::build`], with `buf.len()` as the capacity.
     pub fn build(spec: &PatternSpec, buf: &'a mut [f32]) -> Result<Self, Error> {
-        let meta = checked_shape(&spec.fov, spec.cell_size, spec.oversample, buf.len())?;
+        let mut meta = checked_shape(&spec.fov, spec.cell_size, spec.oversample, buf.len())?;
+        check_floors(spec.trust.0, spec.trust.1)?;
+        (meta.free_floor, meta.occupied_floor) = spec.trust;
         fill(buf, &meta);
         let values: &'a [f32] = buf;
         Ok(PatternSlice { meta, values })
@@ -280,7 +312,9 @@ impl<'a> PatternSlice<'a> {
     /// # Errors
     /// As [`Pattern::restore`].
     pub fn restore(spec: &PatternSpec, values: &'a [f32]) -> Result<Self, Error> {
-        let meta = checked_shape(&spec.fov, spec.cell_size, spec.oversample, values.len())?;
+        let mut meta = checked_shape(&spec.fov, spec.cell_size, spec.oversample, values.len())?;
+        check_floors(spec.trust.0, spec.trust.1)?;
+        (meta.free_floor, meta.occupied_floor) = spec.trust;
         check_values(values, meta.len)?;
         Ok(PatternSlice { meta, values })
     }
@@ -601,20 +635,27 @@ impl<const N: usize> Pattern<N> {
         Ok(p)
     }
 
-    /// [`Pattern::new`] from a [`PatternSpec`].
+    /// [`Pattern::new`] from a [`PatternSpec`], with its trust floors.
     ///
     /// # Errors
-    /// As [`Pattern::build`].
+    /// As [`Pattern::build`]; as [`Pattern::limit_trust`] for the spec's
+    /// trust floors.
     pub fn from_spec(spec: &PatternSpec) -> Result<Self, Error> {
-        Self::new(&spec.fov, spec.cell_size, spec.oversample)
+        let mut p = Self::empty();
+        p.build_spec(spec)?;
+        Ok(p)
     }
 
-    /// [`Pattern::build`] from a [`PatternSpec`].
+    /// [`Pattern::build`] from a [`PatternSpec`], with its trust floors.
     ///
     /// # Errors
-    /// As [`Pattern::build`]; the pattern is unchanged on error.
+    /// As [`Pattern::build`]; as [`Pattern::limit_trust`] for the spec's
+    /// trust floors. The pattern is unchanged on error.
     pub fn build_spec(&mut self, spec: &PatternSpec) -> Result<(), Error> {
-        self.build(&spec.fov, spec.cell_size, spec.oversample)
+        check_floors(spec.trust.0, spec.trust.1)?;
+        self.build(&spec.fov, spec.cell_size, spec.oversample)?;
+        (self.meta.free_floor, self.meta.occupied_floor) = spec.trust;
+        Ok(())
     }
 
     /// Compute the pattern in place. On error the pattern is unchanged.
@@ -666,7 +707,9 @@ impl<const N: usize> Pattern<N> {
     /// # Ok::<(), cpm::Error>(())
     /// ```
     pub fn restore(&mut self, spec: &PatternSpec, values: &[f32]) -> Result<(), Error> {
-        let shape = checked_shape(&spec.fov, spec.cell_size, spec.oversample, N)?;
+        let mut shape = checked_shape(&spec.fov, spec.cell_size, spec.oversample, N)?;
+        check_floors(spec.trust.0, spec.trust.1)?;
+        (shape.free_floor, shape.occupied_floor) = spec.trust;
         check_values(values, shape.len)?;
         for (slot, &v) in self.values.iter_mut().zip(values) {
             *slot = v;
@@ -764,6 +807,12 @@ impl<const N: usize> Pattern<N> {
             meta: &self.meta,
             values: self.values.get(..self.meta.len).unwrap_or(&[]),
         }
+    }
+
+    /// The floors of [`Pattern::limit_trust`] in force, `(free, occupied)`
+    /// (`(0.0, 0.0)`: full trust).
+    pub fn trust(&self) -> (f32, f32) {
+        (self.meta.free_floor, self.meta.occupied_floor)
     }
 
     /// The field of view the pattern was built for.

@@ -139,9 +139,10 @@ impl<'p, const N: usize> Rig<'p, N> {
     ///
     /// # Errors
     /// [`Error::ReadingCountMismatch`] unless there is one reading per
-    /// sensor; [`Error::NonFinite`] / [`Error::NegativeRange`] for a bad
-    /// reading or pose; [`Error::CellSizeMismatch`] if a pattern does not fit
-    /// the map; [`Error::PoseOffMap`] if the robot is outside the map
+    /// sensor; [`Error::Sensor`] (with the sensor's index and a
+    /// [`Fault`](crate::Fault): a NaN, infinite or negative reading, or a
+    /// pattern that does not fit the map) for the first bad sensor;
+    /// [`Error::NonFinite`] for a bad pose; [`Error::PoseOffMap`] if the robot is outside the map
     /// (sensors mounted beyond the edge of a robot on the edge are fine).
     /// The map is unchanged on error.
     fn apply_to<C: Cell, M: Into<Measurement> + Copy>(
@@ -162,9 +163,9 @@ impl<'p, const N: usize> Rig<'p, N> {
         // count how each was read, then interpret each again while applying
         // it: no copy of the readings, and only two sums live in the loop.
         let mut total = RigUpdate::default();
-        for (mount, &m) in self.mounts.iter().zip(readings) {
-            check_cell_size(&mount.pattern, grid)?;
-            match Reading::new(m, &mount.pattern.meta.fov)? {
+        for (k, (mount, &m)) in self.mounts.iter().zip(readings).enumerate() {
+            check_cell_size(&mount.pattern, grid).map_err(|e| Error::at_sensor(k, e))?;
+            match Reading::new(m, &mount.pattern.meta.fov).map_err(|e| Error::at_sensor(k, e))? {
                 Reading::NoEcho => total.no_echo += 1,
                 Reading::Ignored => total.ignored += 1,
                 Reading::Skipped => total.skipped += 1,
@@ -202,9 +203,12 @@ impl<C: Cell> GridViewMut<'_, C> {
     ///
     /// # Errors
     /// [`Error::ReadingCountMismatch`] unless there is one reading per
-    /// sensor; [`Error::NonFinite`] / [`Error::NegativeRange`] for a bad
-    /// reading or pose; [`Error::CellSizeMismatch`] if a pattern does not fit
-    /// the map; [`Error::CoordinateOutOfRange`] for a map too far from zero;
+    /// sensor; [`Error::Sensor`] for the first bad sensor, with its index
+    /// and its [`Fault`](crate::Fault) (a NaN, infinite or negative reading,
+    /// or a pattern that does not fit the map: [`Error::cause`] gives the
+    /// plain [`Error::NonFinite`], [`Error::NegativeRange`] or
+    /// [`Error::CellSizeMismatch`]); [`Error::NonFinite`] for a bad pose;
+    /// [`Error::CoordinateOutOfRange`] for a map too far from zero;
     /// [`Error::PoseOffMap`] if the robot is outside the map (sensors mounted
     /// beyond the edge of a robot on the edge are fine). The map is unchanged
     /// on error.

@@ -51,8 +51,11 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// single updates, plus one [`sincos`] per [`RESYNC_BEAMS`] beams.
     ///
     /// # Errors
-    /// [`Error::NonFinite`] for a NaN/∞ pose, angle or range reading,
-    /// [`Error::NegativeRange`], [`Error::CellSizeMismatch`],
+    /// [`Error::Beam`] for the first beam whose reading is NaN, infinite
+    /// or negative, with its index and [`Fault`](crate::Fault)
+    /// ([`Error::cause`] gives the plain [`Error::NonFinite`] or
+    /// [`Error::NegativeRange`]); [`Error::NonFinite`] for a NaN/∞ pose or
+    /// angle; [`Error::CellSizeMismatch`],
     /// [`Error::CoordinateOutOfRange`], [`Error::PoseOffMap`] if the sensor
     /// is outside the map. The map is unchanged on error.
     ///
@@ -88,8 +91,8 @@ impl<C: Cell> GridViewMut<'_, C> {
         }
         check_cell_size(&pattern, self)?;
         check_extent(self)?;
-        for &m in readings {
-            Reading::new(m, &pattern.meta.fov)?;
+        for (k, &m) in readings.iter().enumerate() {
+            Reading::new(m, &pattern.meta.fov).map_err(|e| Error::at_beam(k, e))?;
         }
         self.layout()
             .cell_of(sensor.x, sensor.y)

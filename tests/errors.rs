@@ -11,8 +11,8 @@
 use std::sync::LazyLock;
 
 use cpm::{
-    Error, FieldOfView, Geometry, Grid, GridViewMut, MAX_OVERSAMPLE, Pattern, Pose, RC_TANK_MOUNTS,
-    Rig, pattern_capacity,
+    Error, Fault, FieldOfView, Geometry, Grid, GridViewMut, MAX_OVERSAMPLE, Pattern, Pose,
+    RC_TANK_MOUNTS, Rig, pattern_capacity,
 };
 use proptest::collection::vec;
 use proptest::prelude::*;
@@ -269,8 +269,9 @@ proptest! {
             }
             BadRig::Reading(k, v) => {
                 readings[k] = v;
-                let want = if v.is_finite() { Error::NegativeRange } else { Error::NonFinite };
-                (grid.update_rig(&rig, robot, &readings), want)
+                // The error names the sensor.
+                let fault = if v.is_finite() { Fault::NegativeRange } else { Fault::NonFinite };
+                (grid.update_rig(&rig, robot, &readings), Error::Sensor { index: k, fault })
             }
             BadRig::OffMap(p) => (grid.update_rig(&rig, p, &readings), Error::PoseOffMap),
             BadRig::PoseComponent(i, v) => {
@@ -322,8 +323,39 @@ proptest! {
         let mut grid = map.build()?;
         let before = bits(grid.cells());
         let robot = on_map(map.origin, f);
-        prop_assert_eq!(grid.update_rig(&rig, robot, &s), Err(Error::CellSizeMismatch));
+        prop_assert_eq!(
+            grid.update_rig(&rig, robot, &s),
+            Err(Error::Sensor { index: 1, fault: Fault::CellSizeMismatch })
+        );
         prop_assert_eq!(bits(grid.cells()), before);
+    }
+
+    /// A scan with one bad beam is refused whole, and the error names the
+    /// beam; the same scan with that beam fixed changes the map.
+    #[test]
+    fn scan_with_a_bad_beam_changes_nothing(
+        map in filled(),
+        f in central(),
+        readings in vec(echo(), 1..40),
+        k in 0usize..40,
+        v in prop_oneof![non_finite(), negative()],
+    ) {
+        let k = k % readings.len();
+        let mut grid = map.build()?;
+        let before = bits(grid.cells());
+        let sensor = on_map(map.origin, f);
+        let mut bad = readings.clone();
+        bad[k] = v;
+        let fault = if v.is_finite() { Fault::NegativeRange } else { Fault::NonFinite };
+        let step = 4f32.to_radians();
+        prop_assert_eq!(
+            grid.update_scan(&*PATTERN, sensor, -1.0, step, &bad),
+            Err(Error::Beam { index: k, fault })
+        );
+        prop_assert_eq!(bits(grid.cells()), before.clone());
+        let fixed = grid.update_scan(&*PATTERN, sensor, -1.0, step, &readings).unwrap();
+        prop_assert!(fixed.updated > 0);
+        prop_assert_ne!(bits(grid.cells()), before);
     }
 }
 
@@ -441,12 +473,12 @@ proptest! {
             prop_assume!(cs != CS);
             let window = GridViewMut::from_slice(&mut wc, w, h, window_at(cs), clamp).unwrap();
             // Another cell size where the window would fit.
-            prop_assert_eq!(grid.merge_window(&window, fx, fy), Err(Error::CellSizeMismatch));
+            prop_assert_eq!(grid.merge_window(&window, fx, fy), Err(Error::GeometryMismatch));
             prop_assert_eq!(bits(grid.cells()), before.clone());
             // Both faults: either error (their precedence is not documented).
             let r = grid.merge_window(&window, ox, oy);
             prop_assert!(
-                r == Err(Error::CellSizeMismatch) || r == Err(Error::WindowOffMap),
+                r == Err(Error::GeometryMismatch) || r == Err(Error::WindowOffMap),
                 "{r:?}"
             );
             prop_assert_eq!(bits(grid.cells()), before.clone());

@@ -1,91 +1,118 @@
 //! The measurements of `docs/REALDATA.md`: both shared CARMEN logs, whole,
-//! mapped by the paper's model, by a grid of settings and by the
+//! mapped by the paper's model, by a small grid of settings and by the
 //! ray-casting baseline (built in the same run), scored against the
-//! published pictures (occupied-cell F1, one placement per log for all its
-//! maps) and by the share of walls kept; the ray-caster with other
-//! increments than the baseline's, to show how much those matter; then the
-//! time per scan.
+//! published pictures on walls **and** free space; the recommended setting
+//! chosen by cross-validation (chosen on one log, scored on the other, and
+//! the reverse); then the finalists at every cell size, with the scans a
+//! cell seen free needs before it reads free, and the time per scan.
 //!
 //! ```sh
-//! cargo run --release -p cpm-tools --example realdata -- --pictures docs --all
+//! cargo run --release -p cpm-tools --example realdata -- --pictures docs
 //! ```
 //!
 //! Run from the repository's root, with `../shared/data/carmen/` beside the
 //! clone (or pass `--data DIR`).
+//!
+//! # The goal and the rule that chooses
+//!
+//! Against the baseline on the same log and cell size: occupied F1 at
+//! least the baseline's, the share of the picture's free pixels called free
+//! within 2 points of the baseline's, and the share of its occupied pixels
+//! called free no higher than the baseline's. A setting's *slack* on a log
+//! is the least of the three margins in points (`100 · (F1 − F1_b)`,
+//! `100 · (free − free_b) + 2`, `100 · (occ_b − occ)`): the goal holds
+//! exactly when the slack is at least 0. On each log the setting of the
+//! grid with the largest slack is chosen, and scored on the other log.
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use clap::Parser;
-use cpm::{Clamp, Geometry, NoEcho};
+use cpm::{Clamp, FieldOfView, Geometry, Measurement, NoEcho, PatternSlice, PatternSpec};
+use cpm_tools::HeapGrid;
+use cpm_tools::baseline::RayMap;
 use cpm_tools::eval::{self, Fit, Reference};
 use cpm_tools::mapio::{self, Class, Occupancy, ProbabilityMap};
-use cpm_tools::replay::{self, Options, Report, Settings};
+use cpm_tools::replay::{self, Options, Report, Settings, Sweeps};
 
 #[derive(Debug, Parser)]
 struct Args {
     /// Folder of the shared CARMEN logs and their pictures.
     #[arg(long, default_value = "../shared/data/carmen")]
     data: PathBuf,
-    /// Cell sizes, metres.
+    /// Cell size of the grid search, metres (coarse, to keep the search
+    /// short).
+    #[arg(long, default_value = "0.1")]
+    sweep_cell: f32,
+    /// Cell sizes the finalists are scored at, metres.
     #[arg(long, value_delimiter = ',', default_value = "0.1,0.05")]
     cells: Vec<f32>,
-    /// Ranges mapped, metres (the grid is run once per range).
-    #[arg(long, value_delimiter = ',', default_value = "30")]
-    ranges: Vec<f32>,
+    /// Range mapped, metres.
+    #[arg(long, default_value = "30")]
+    range: f32,
     /// Write `realdata-<log>-<map>.png` (paper, recommended, baseline at the
     /// first cell size) into this folder.
     #[arg(long)]
     pictures: Option<PathBuf>,
-    /// Print every setting of the grid, not only the best ten.
+    /// Print every setting of the grid, not only the best ten per log.
     #[arg(long)]
     all: bool,
 }
 
 const LOGS: [&str; 2] = ["aces", "csail"];
 
-/// The grid of the search: every setting with the paper's pattern (`K =
-/// 1`), and the oversampled pattern (`K = 2`) with the best no-return
-/// policy and clamp of that grid, over floors around the best.
+/// The grid of the search: 2 × 5 × 3 × 2 × 2 = 120 settings.
 fn grid(cell: f32, range: f32) -> Vec<Settings> {
     let mut out = Vec::new();
-    let setting = |no_return, free_floor, occupied_floor, clamp, oversample| Settings {
-        cell_size: cell,
-        max_range: range,
-        no_return,
-        free_floor,
-        occupied_floor,
-        certainty_floor: None,
-        clamp,
-        oversample,
-    };
-    for no_return in [NoEcho::FreeToRange, NoEcho::FreeUpTo(5.0), NoEcho::Ignore] {
-        for free_floor in [0.0, 0.3, 0.4, 0.45, 0.48] {
-            for occupied_floor in [0.0, 0.1, 0.3, 0.36] {
+    for no_return in [NoEcho::Ignore, NoEcho::FreeUpTo(5.0)] {
+        for free_floor in [0.40, 0.43, 0.45, 0.47, 0.48] {
+            for occupied_floor in [0.2, 0.3, 0.36] {
                 for clamp in [Clamp::PAPER, Clamp::new(0.01, 0.99).unwrap_or(Clamp::PAPER)] {
-                    out.push(setting(no_return, free_floor, occupied_floor, clamp, 1));
+                    for oversample in [1, 2] {
+                        out.push(Settings {
+                            cell_size: cell,
+                            max_range: range,
+                            no_return,
+                            free_floor,
+                            occupied_floor,
+                            certainty_floor: None,
+                            clamp,
+                            oversample,
+                        });
+                    }
                 }
             }
-        }
-    }
-    for free_floor in [0.45, 0.47, 0.48, 0.49] {
-        for occupied_floor in [0.1, 0.3, 0.34, 0.36, 0.38] {
-            out.push(setting(
-                NoEcho::Ignore,
-                free_floor,
-                occupied_floor,
-                Clamp::PAPER,
-                2,
-            ));
         }
     }
     out
 }
 
+/// The setting recommended before this search, chosen on occupied F1 alone.
+const OCCUPIED_ONLY: Settings = Settings {
+    cell_size: 0.1,
+    max_range: 30.0,
+    no_return: NoEcho::Ignore,
+    free_floor: 0.48,
+    occupied_floor: 0.36,
+    certainty_floor: None,
+    clamp: Clamp::PAPER,
+    oversample: 2,
+};
+
 /// The ray-caster with other log-odds increments `(free, occupied)`, to
-/// show how much the baseline's textbook constants matter: a lone echo
-/// below `map_server`'s 0.65 (+0.6), and `cpm`'s recommended increments
-/// per reading (0.48 and 0.64 as log-odds). Not the baseline.
-const RAY_VARIANTS: [(f32, f32); 3] = [(-0.4, 0.6), (-0.2, 0.6), (-0.080, 0.575)];
+/// show how much the baseline's textbook constants matter. Not the
+/// baseline.
+const RAY_VARIANTS: [(f32, f32); 2] = [(-0.4, 0.6), (-0.2, 0.6)];
+
+fn replay_with(log: &Path, options: &Options) -> Report {
+    match replay::run(log, options, &mut |_, _| {}) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("realdata: {}: {e}", log.display());
+            std::process::exit(1);
+        }
+    }
+}
 
 fn replay(log: &Path, settings: Settings, baseline: bool) -> Report {
     replay_with(
@@ -98,52 +125,221 @@ fn replay(log: &Path, settings: Settings, baseline: bool) -> Report {
     )
 }
 
-fn replay_with(log: &Path, options: &Options) -> Report {
-    match replay::run(log, options, &mut |_, _| {}) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("realdata: {}: {e}", log.display());
-            std::process::exit(1);
-        }
-    }
-}
-
-/// The setting recommended before the current one, kept to show why it
-/// lost to the baseline.
-const PREVIOUS: Settings = Settings {
-    no_return: NoEcho::Ignore,
-    free_floor: 0.45,
-    occupied_floor: 0.1,
-    oversample: 1,
-    ..Settings::recommended_laser()
-};
-
-/// Cells `map_server` reads as free (`p` below 0.196).
-fn free_cells(map: &dyn Occupancy) -> usize {
-    let mut n = 0;
-    for iy in 0..map.height() {
-        for ix in 0..map.width() {
-            n += usize::from(
-                map.probability(ix, iy)
-                    .is_some_and(|p| Class::of_probability(p) == Class::Free),
-            );
-        }
-    }
-    n
-}
-
-fn f1<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit) -> f64 {
-    eval::score(reference, map, fit).f1
-}
-
-struct Row {
-    log: usize,
-    cell: f32,
-    range: f32,
-    settings: Settings,
+/// Everything one map is scored on.
+#[derive(Debug, Clone, Copy, Default)]
+struct Scores {
     f1: f64,
+    precision: f64,
+    recall: f64,
+    /// Share of the picture's free pixels called free, and of its occupied
+    /// pixels called free.
+    free: f64,
+    occupied_free: f64,
     walls: f64,
-    ms_per_scan: f64,
+}
+
+impl Scores {
+    fn of<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit, walls: f64) -> Self {
+        let s = eval::score(reference, map, fit);
+        let fs = eval::free_space(reference, map, fit);
+        Scores {
+            f1: s.f1,
+            precision: s.precision,
+            recall: s.recall,
+            free: fs.free_called_free,
+            occupied_free: fs.occupied_called_free,
+            walls,
+        }
+    }
+
+    /// The least margin over the goal, in points (see the module docs).
+    fn slack(&self, base: &Scores) -> f64 {
+        let f1 = 100.0 * (self.f1 - base.f1);
+        let free = 100.0 * (self.free - base.free) + 2.0;
+        let occupied = 100.0 * (base.occupied_free - self.occupied_free);
+        f1.min(free).min(occupied)
+    }
+
+    fn columns(&self) -> String {
+        format!(
+            "{:.3} | {:.3} | {:.3} | {:.1}% | {:.2}% | {:.3}",
+            self.f1,
+            self.precision,
+            self.recall,
+            100.0 * self.free,
+            100.0 * self.occupied_free,
+            self.walls
+        )
+    }
+}
+
+/// How many scans a cell seen free needs before it reads free.
+#[derive(Debug, Clone, Copy, Default)]
+struct Clearing {
+    /// Median and 90th percentile, over the cells that read free at some
+    /// point, of the scans that lowered the cell up to the first scan after
+    /// which it reads free (`p` below 0.196).
+    median: usize,
+    p90: usize,
+    /// Of the cells lowered by some scan, the share that read free at some
+    /// point.
+    read_free: f64,
+    /// Cells `map_server` reads as free after the first 10 scans.
+    free_after_10: usize,
+}
+
+/// Follows each cell's probability scan by scan.
+struct Tracker {
+    before: Vec<f32>,
+    lowered: Vec<u32>,
+    /// Scans lowered when the cell first read free (0: not yet).
+    at_free: Vec<u32>,
+    scans: usize,
+    free_after_10: usize,
+}
+
+impl Tracker {
+    fn new(len: usize) -> Self {
+        Tracker {
+            before: vec![0.5; len],
+            lowered: vec![0; len],
+            at_free: vec![0; len],
+            scans: 0,
+            free_after_10: 0,
+        }
+    }
+
+    fn after_scan(&mut self, p: impl Fn(usize) -> f32) {
+        for k in 0..self.before.len() {
+            let now = p(k);
+            let (Some(b), Some(l), Some(a)) = (
+                self.before.get_mut(k),
+                self.lowered.get_mut(k),
+                self.at_free.get_mut(k),
+            ) else {
+                continue;
+            };
+            if now < *b {
+                *l += 1;
+            }
+            if *a == 0 && Class::of_probability(now) == Class::Free {
+                *a = (*l).max(1);
+            }
+            *b = now;
+        }
+        self.scans += 1;
+        if self.scans == 10 {
+            self.free_after_10 = self
+                .before
+                .iter()
+                .filter(|&&p| Class::of_probability(p) == Class::Free)
+                .count();
+        }
+    }
+
+    fn finish(&self) -> Clearing {
+        let mut counts: Vec<u32> = self.at_free.iter().copied().filter(|&a| a > 0).collect();
+        counts.sort_unstable();
+        let at = |q: f64| {
+            let i = ((counts.len().saturating_sub(1)) as f64 * q).round() as usize;
+            counts.get(i).copied().unwrap_or(0) as usize
+        };
+        let seen = self.lowered.iter().filter(|&&l| l > 0).count();
+        Clearing {
+            median: at(0.5),
+            p90: at(0.9),
+            read_free: counts.len() as f64 / seen.max(1) as f64,
+            free_after_10: self.free_after_10,
+        }
+    }
+}
+
+/// Replays `log` scan by scan into a map shaped like `like` (the map of
+/// the same settings from [`replay::run`]) and the baseline, following each
+/// cell. The final map must equal `like` bit for bit: the same updates as
+/// the replay's.
+fn clearing(log: &Path, settings: Settings, like: &HeapGrid) -> (Clearing, Clearing) {
+    let options = Options {
+        settings,
+        ..Options::default()
+    };
+    let fail = |what: &str| -> ! {
+        eprintln!("realdata: {}: {what}", log.display());
+        std::process::exit(1);
+    };
+    let Ok(kind) = replay::detect(log) else {
+        fail("cannot read")
+    };
+    let Ok(sweeps) = Sweeps::open(log, kind, &options) else {
+        fail("cannot read")
+    };
+    let (w, h, g) = (like.width(), like.height(), like.geometry());
+    let Ok(mut map) = HeapGrid::<f32>::with_clamp(w, h, g, settings.clamp) else {
+        fail("cannot size the map")
+    };
+    let Some(mut base) = RayMap::new(w, h, g) else {
+        fail("cannot size the baseline")
+    };
+    let mut ours = Tracker::new(w * h);
+    let mut theirs = Tracker::new(w * h);
+    let mut values: Vec<f32> = Vec::new();
+    let mut spec: Option<PatternSpec> = None;
+    for sweep in sweeps {
+        let Ok(sweep) = sweep else { continue };
+        if spec.is_none() {
+            let range = settings.max_range.min(sweep.max_reading);
+            let fov = FieldOfView::new(range, sweep.aperture, options.min_range)
+                .and_then(|f| f.with_no_echo(settings.no_return))
+                .and_then(|f| f.with_no_return_at(sweep.max_reading.max(range)));
+            let Ok(fov) = fov else {
+                fail("bad field of view")
+            };
+            let s = PatternSpec::new(fov, settings.cell_size, settings.oversample);
+            values = vec![0.0; s.capacity()];
+            if PatternSlice::build(&s, &mut values).is_err() {
+                fail("cannot build the pattern");
+            }
+            spec = Some(s);
+        }
+        let Some(s) = spec.as_ref() else { continue };
+        let Ok(mut pattern) = PatternSlice::restore(s, &values) else {
+            fail("cannot restore the pattern")
+        };
+        if pattern
+            .limit_trust(settings.free_floor, settings.occupied_floor)
+            .is_err()
+        {
+            fail("bad floors");
+        }
+        let range = s.fov.max_range();
+        {
+            let Ok(mut view) = map.view_mut() else {
+                fail("view")
+            };
+            if let Some((pose, start, step)) = sweep.fan {
+                let _ = view.update_scan(&pattern, pose, start, step, &sweep.readings);
+            } else {
+                for (b, &m) in sweep.beams.iter().zip(&sweep.readings) {
+                    let _ = view.update(&pattern, *b, m);
+                }
+            }
+        }
+        for (b, &m) in sweep.beams.iter().zip(&sweep.readings) {
+            if let Measurement::Range(r) = m {
+                base.update(*b, r.min(range), r < range);
+            }
+        }
+        let Ok(view) = map.view() else { fail("view") };
+        ours.after_scan(|k| view.probability(k % w, k / w).unwrap_or(0.5));
+        theirs.after_scan(|k| base.probability(k % w, k / w).unwrap_or(0.5));
+    }
+    let (Ok(a), Ok(b)) = (map.view(), like.view()) else {
+        fail("view")
+    };
+    if a.cells() != b.cells() {
+        fail("the scan-by-scan replay differs from replay::run");
+    }
+    (ours.finish(), theirs.finish())
 }
 
 /// The map cropped to the picture's world rectangle and shrunk by `k`
@@ -214,296 +410,289 @@ fn picture(map: &dyn Occupancy, fit: &Fit, reference: &Reference, path: &Path) {
     }
 }
 
+/// A log, its picture and its placement.
+struct Log {
+    name: &'static str,
+    path: PathBuf,
+    reference: Reference,
+    fit: Fit,
+}
+
+fn open(data: &Path, name: &'static str, cell: f32, range: f32) -> Log {
+    let path = data.join(format!("{name}-corrected.log.gz"));
+    let reference = match Reference::open(&data.join(format!("{name}-corrected.png"))) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("realdata: {}: {e}", data.display());
+            std::process::exit(1);
+        }
+    };
+    // One placement per log: the better of the paper model's and the
+    // baseline's fitted placements at the search's cell size.
+    let mut paper = Settings::paper();
+    paper.cell_size = cell;
+    paper.max_range = range;
+    let r = replay(&path, paper, true);
+    let fits = [
+        r.map
+            .view()
+            .ok()
+            .and_then(|v| eval::fit(&reference, &v).ok()),
+        r.baseline
+            .as_ref()
+            .and_then(|b| eval::fit(&reference, b).ok()),
+    ];
+    let Some((fit, _)) = fits
+        .into_iter()
+        .flatten()
+        .max_by(|a, b| a.1.f1.total_cmp(&b.1.f1))
+    else {
+        eprintln!("realdata: {name}: no placement found");
+        std::process::exit(1);
+    };
+    println!(
+        "{name}: placement {:.4} m/pixel, top-left ({:.2}, {:.2})",
+        fit.scale, fit.offset_x, fit.offset_y
+    );
+    Log {
+        name,
+        path,
+        reference,
+        fit,
+    }
+}
+
+/// The settings without their cell size and range, to compare across runs.
+fn key(s: &Settings) -> Settings {
+    Settings {
+        cell_size: 0.0,
+        max_range: 0.0,
+        ..*s
+    }
+}
+
+fn at(s: &Settings, cell: f32, range: f32) -> Settings {
+    Settings {
+        cell_size: cell,
+        max_range: range,
+        ..*s
+    }
+}
+
 fn main() {
+    let started = Instant::now();
     let args = Args::parse();
-    let first_cell = args.cells.first().copied().unwrap_or(0.1);
-    let first_range = args.ranges.first().copied().unwrap_or(30.0);
-    let mut rows: Vec<Row> = Vec::new();
-    let mut baselines: Vec<(usize, f32, f32, f64, f64, f64)> = Vec::new();
-    let mut timing: Vec<String> = Vec::new();
-    let mut scores: Vec<String> = Vec::new();
-    // (log, cell, range, variant, F1) of the ray-caster variants.
-    let mut variants: Vec<(usize, f32, f32, usize, f64)> = Vec::new();
-    for (li, name) in LOGS.iter().enumerate() {
-        let log = args.data.join(format!("{name}-corrected.log.gz"));
-        let reference = match Reference::open(&args.data.join(format!("{name}-corrected.png"))) {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("realdata: {}: {e}", args.data.display());
-                std::process::exit(1);
-            }
-        };
-        // One placement per log: the better of the paper model's and the
-        // baseline's fitted placements at the first cell size.
-        let mut paper = Settings::paper();
-        paper.cell_size = first_cell;
-        paper.max_range = first_range;
-        let r = replay(&log, paper, true);
-        let fits = [
-            r.map
-                .view()
-                .ok()
-                .and_then(|v| eval::fit(&reference, &v).ok()),
-            r.baseline
-                .as_ref()
-                .and_then(|b| eval::fit(&reference, b).ok()),
-        ];
-        let Some((fit, _)) = fits
-            .into_iter()
-            .flatten()
-            .max_by(|a, b| a.1.f1.total_cmp(&b.1.f1))
-        else {
-            eprintln!("realdata: {name}: no placement found");
+    let (cell, range) = (args.sweep_cell, args.range);
+    let logs: Vec<Log> = LOGS
+        .iter()
+        .map(|n| open(&args.data, n, cell, range))
+        .collect();
+
+    // The baseline and the grid at the search's cell size.
+    let mut base: Vec<Scores> = Vec::new();
+    let mut rows: Vec<Vec<(Settings, Scores)>> = Vec::new();
+    let settings = grid(cell, range);
+    let search_started = Instant::now();
+    for log in &logs {
+        let r = replay(&log.path, at(&OCCUPIED_ONLY, cell, range), true);
+        let Some(b) = r.baseline.as_ref() else {
+            eprintln!("realdata: no baseline");
             std::process::exit(1);
         };
+        let bw = r.baseline_walls.map(|w| w.share()).unwrap_or(0.0);
+        base.push(Scores::of(&log.reference, b, &log.fit, bw));
+        let mut mine = Vec::new();
+        for s in &settings {
+            let r = replay(&log.path, *s, false);
+            let Ok(v) = r.map.view() else { continue };
+            mine.push((
+                *s,
+                Scores::of(&log.reference, &v, &log.fit, r.walls.share()),
+            ));
+        }
+        eprintln!("realdata: {} searched", log.name);
+        rows.push(mine);
+    }
+    let search_seconds = search_started.elapsed().as_secs_f64();
+
+    println!(
+        "\n## The grid at {cell} m: {} settings per log, best slack first\n",
+        settings.len()
+    );
+    println!("slack: the least margin over the goal in points; >= 0 meets it on that log\n");
+    for (li, log) in logs.iter().enumerate() {
         println!(
-            "{name}: placement {:.4} m/pixel, top-left ({:.2}, {:.2})",
-            fit.scale, fit.offset_x, fit.offset_y
+            "### {} (baseline: F1 {})\n",
+            log.name,
+            base.get(li).map(Scores::columns).unwrap_or_default()
         );
-        for &cell in &args.cells {
-            for &range in &args.ranges {
-                let mut rec = Settings::recommended_laser();
-                rec.cell_size = cell;
-                rec.max_range = range;
-                // The baseline, in the run of the recommended setting.
-                let r = replay(&log, rec, true);
-                let Some(base) = r.baseline.as_ref() else {
-                    continue;
-                };
-                let bw = r.baseline_walls.map(|w| w.share()).unwrap_or(0.0);
+        println!(
+            "| setting | F1 | precision | recall | free called free | occupied called free | walls kept | slack here | slack on the other log |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|");
+        let Some(mine) = rows.get(li) else { continue };
+        let other = rows.get(1 - li);
+        let mut ranked: Vec<&(Settings, Scores)> = mine.iter().collect();
+        let b = base.get(li).copied().unwrap_or_default();
+        let ob = base.get(1 - li).copied().unwrap_or_default();
+        ranked.sort_by(|x, y| y.1.slack(&b).total_cmp(&x.1.slack(&b)));
+        for (i, (s, sc)) in ranked.iter().enumerate() {
+            if i >= 10 && !args.all {
+                break;
+            }
+            let there = other
+                .and_then(|o| o.iter().find(|(t, _)| key(t) == key(s)))
+                .map(|(_, t)| format!("{:+.2}", t.slack(&ob)))
+                .unwrap_or_default();
+            println!(
+                "| {} | {} | {:+.2} | {there} |",
+                s.label(),
+                sc.columns(),
+                sc.slack(&b)
+            );
+        }
+        println!();
+    }
+
+    // Cross-validation: chosen on one log, scored on the other.
+    println!("## Cross-validation at {cell} m\n");
+    println!(
+        "| chosen on | setting | slack there | scored on | F1 (baseline) | free called free (baseline) | occupied called free (baseline) | slack |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut chosen: Vec<Settings> = Vec::new();
+    for (li, log) in logs.iter().enumerate() {
+        let oi = 1 - li;
+        let (Some(mine), Some(other), Some(b), Some(ob)) =
+            (rows.get(li), rows.get(oi), base.get(li), base.get(oi))
+        else {
+            continue;
+        };
+        let Some((s, sc)) = mine
+            .iter()
+            .max_by(|x, y| x.1.slack(b).total_cmp(&y.1.slack(b)))
+        else {
+            continue;
+        };
+        if let Some((_, t)) = other.iter().find(|(t, _)| key(t) == key(s)) {
+            println!(
+                "| {} | {} | {:+.2} | {} | {:.3} ({:.3}) | {:.1}% ({:.1}%) | {:.2}% ({:.2}%) | {:+.2} |",
+                log.name,
+                s.label(),
+                sc.slack(b),
+                LOGS.get(oi).unwrap_or(&""),
+                t.f1,
+                ob.f1,
+                100.0 * t.free,
+                100.0 * ob.free,
+                100.0 * t.occupied_free,
+                100.0 * ob.occupied_free,
+                t.slack(ob)
+            );
+        }
+        if !chosen.iter().any(|c| key(c) == key(s)) {
+            chosen.push(*s);
+        }
+    }
+    println!("\nsearch: {search_seconds:.0} s\n");
+
+    // The finalists at every cell size.
+    let recommended = Settings::recommended_laser();
+    let mut finalists: Vec<(String, Settings)> = vec![
+        ("paper".into(), Settings::paper()),
+        ("occupied F1 only".into(), OCCUPIED_ONLY),
+    ];
+    if key(&recommended) != key(&OCCUPIED_ONLY) {
+        finalists.push(("recommended".into(), recommended));
+    }
+    for (i, c) in chosen.iter().enumerate() {
+        if !finalists.iter().any(|(_, f)| key(f) == key(c)) {
+            finalists.push((format!("chosen on {}", LOGS.get(i).unwrap_or(&"")), *c));
+        }
+    }
+    println!("## Finalists and the baseline, whole logs, {range} m\n");
+    println!(
+        "| log | cell | map | F1 | precision | recall | free called free | occupied called free | walls kept | scans to read free (median, p90) | seen free that read free | free cells after 10 scans | ms per scan |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for log in &logs {
+        for (ci, &c) in args.cells.iter().enumerate() {
+            let mut base_row = String::new();
+            for (label, s) in &finalists {
+                let s = at(s, c, range);
+                let r = replay(&log.path, s, true);
+                let Ok(v) = r.map.view() else { continue };
+                let sc = Scores::of(&log.reference, &v, &log.fit, r.walls.share());
+                let (ours, theirs) = clearing(&log.path, s, &r.map);
                 let scans = r.scans.max(1) as f64;
-                // Precision, recall, occupied pixels and free cells of the
-                // previous recommendation, the recommended setting and the
-                // baseline.
-                let mut previous = PREVIOUS;
-                previous.cell_size = cell;
-                previous.max_range = range;
-                let pr = replay(&log, previous, false);
-                if let (Ok(v), Ok(pv)) = (r.map.view(), pr.map.view()) {
-                    let maps: [(&str, &dyn Occupancy); 3] =
-                        [("previous", &pv), ("recommended", &v), ("baseline", base)];
-                    for (label, m) in maps {
-                        let sc = eval::score(&reference, m, &fit);
-                        scores.push(format!(
-                            "| {name} | {cell} | {range} | {label} | {:.3} | {:.3} | {:.3} | {} | {} |",
-                            sc.f1,
-                            sc.precision,
-                            sc.recall,
-                            sc.map_pixels,
-                            free_cells(m)
-                        ));
-                    }
+                println!(
+                    "| {} | {c} | {label} | {} | {}, {} | {:.3} | {} | {:.3} |",
+                    log.name,
+                    sc.columns(),
+                    ours.median,
+                    ours.p90,
+                    ours.read_free,
+                    ours.free_after_10,
+                    r.update_seconds / scans * 1e3
+                );
+                if base_row.is_empty()
+                    && let Some(b) = r.baseline.as_ref()
+                {
+                    let bw = r.baseline_walls.map(|w| w.share()).unwrap_or(0.0);
+                    let bs = Scores::of(&log.reference, b, &log.fit, bw);
+                    base_row = format!(
+                        "| {} | {c} | baseline | {} | {}, {} | {:.3} | {} | {:.3} |",
+                        log.name,
+                        bs.columns(),
+                        theirs.median,
+                        theirs.p90,
+                        theirs.read_free,
+                        theirs.free_after_10,
+                        r.baseline_seconds / scans * 1e3
+                    );
                 }
-                baselines.push((
-                    li,
-                    cell,
-                    range,
-                    f1(&reference, base, &fit),
-                    bw,
-                    r.baseline_seconds / scans * 1e3,
-                ));
-                timing.push(format!(
-                    "| {name} | {cell} | {range} | {:.3} | {:.3} | {:.3} | {:.3} |",
-                    r.update_seconds / scans * 1e3,
-                    r.baseline_seconds / scans * 1e3,
-                    r.cpm_seconds(),
-                    r.total_seconds
-                ));
-                if cell == first_cell
-                    && range == first_range
+                if ci == 0
                     && let Some(dir) = &args.pictures
                 {
-                    let p = |m: &str| dir.join(format!("realdata-{name}-{m}.png"));
-                    if let Ok(v) = r.map.view() {
-                        picture(&v, &fit, &reference, &p("recommended"));
-                    }
-                    picture(base, &fit, &reference, &p("baseline"));
-                    let mut paper = Settings::paper();
-                    paper.cell_size = cell;
-                    paper.max_range = range;
-                    let pr = replay(&log, paper, false);
-                    if let Ok(v) = pr.map.view() {
-                        picture(&v, &fit, &reference, &p("paper"));
+                    let p = |m: &str| dir.join(format!("realdata-{}-{m}.png", log.name));
+                    if label == "paper" {
+                        picture(&v, &log.fit, &log.reference, &p("paper"));
+                        if let Some(b) = r.baseline.as_ref() {
+                            picture(b, &log.fit, &log.reference, &p("baseline"));
+                        }
+                    } else if key(&s) == key(&recommended) {
+                        picture(&v, &log.fit, &log.reference, &p("recommended"));
                     }
                 }
-                for (vi, &log_odds) in RAY_VARIANTS.iter().enumerate() {
-                    let r = replay_with(
-                        &log,
-                        &Options {
-                            settings: rec,
-                            baseline: true,
-                            baseline_log_odds: log_odds,
-                            ..Options::default()
-                        },
-                    );
-                    if let Some(b) = r.baseline.as_ref() {
-                        variants.push((li, cell, range, vi, f1(&reference, b, &fit)));
-                    }
-                }
-                let mut settings = grid(cell, range);
-                if !settings.contains(&rec) {
-                    settings.push(rec);
-                }
-                for s in settings {
-                    let r = replay(&log, s, false);
-                    let Ok(view) = r.map.view() else { continue };
-                    rows.push(Row {
-                        log: li,
-                        cell,
-                        range,
-                        settings: s,
-                        f1: f1(&reference, &view, &fit),
-                        walls: r.walls.share(),
-                        ms_per_scan: r.update_seconds / r.scans.max(1) as f64 * 1e3,
-                    });
-                }
-                eprintln!("realdata: {name} at {cell} m, {range} m done");
             }
+            println!("{base_row}");
         }
     }
 
-    // Per setting (ignoring the cell size and range it ran at), the worst
-    // margin over the baseline across logs, cell sizes and ranges.
-    let base = |log: usize, cell: f32, range: f32| {
-        baselines
-            .iter()
-            .find(|b| b.0 == log && b.1 == cell && b.2 == range)
-            .map(|b| (b.3, b.4))
-            .unwrap_or((0.0, 0.0))
-    };
-    let key = |s: &Settings| {
-        let mut k = *s;
-        k.cell_size = 0.0;
-        k.max_range = 0.0;
-        k
-    };
-    let mut keys: Vec<Settings> = Vec::new();
-    for r in &rows {
-        if !keys.contains(&key(&r.settings)) {
-            keys.push(key(&r.settings));
-        }
-    }
-    let mut ranked: Vec<(Settings, f64, f64, f64)> = keys
-        .iter()
-        .map(|k| {
-            let mine: Vec<&Row> = rows.iter().filter(|r| key(&r.settings) == *k).collect();
-            let worst = mine
-                .iter()
-                .map(|r| r.f1 - base(r.log, r.cell, r.range).0)
-                .fold(f64::INFINITY, f64::min);
-            let n = mine.len().max(1) as f64;
-            let mean_f1 = mine.iter().map(|r| r.f1).sum::<f64>() / n;
-            let mean_walls = mine.iter().map(|r| r.walls).sum::<f64>() / n;
-            (*k, worst, mean_f1, mean_walls)
-        })
-        .collect();
-    ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(b.3.total_cmp(&a.3)));
-
-    println!("\n## Baseline\n");
-    println!("| log | cell (m) | range (m) | F1 | walls kept | ms per scan |");
-    println!("|---|---|---|---|---|---|");
-    for b in &baselines {
-        println!(
-            "| {} | {} | {} | {:.3} | {:.3} | {:.3} |",
-            LOGS[b.0], b.1, b.2, b.3, b.4, b.5
-        );
-    }
-    let show = |k: &Settings| {
-        let mut cols = String::new();
-        for (li, _) in LOGS.iter().enumerate() {
-            for &cell in &args.cells {
-                for &range in &args.ranges {
-                    if let Some(r) = rows.iter().find(|r| {
-                        r.log == li && r.cell == cell && r.range == range && key(&r.settings) == *k
-                    }) {
-                        cols += &format!(" {:.3} / {:.3} |", r.f1, r.walls);
-                    }
-                }
-            }
-        }
-        cols
-    };
-    let mut header = String::from("| setting |");
-    for name in LOGS {
-        for &cell in &args.cells {
-            for &range in &args.ranges {
-                header += &format!(" {name} {cell} m, {range} m: F1 / walls |");
-            }
-        }
-    }
-    let cols = header.matches('|').count() - 1;
-    println!("\n## Settings, best worst-case F1 margin over the baseline first\n");
-    println!("{header} worst F1 − baseline |");
-    println!("{}", "|---".repeat(cols + 1) + "|");
-    for (i, (k, worst, _, _)) in ranked.iter().enumerate() {
-        if i < 10
-            || args.all
-            || *k == key(&Settings::paper())
-            || *k == key(&Settings::recommended_laser())
-        {
-            println!("| {} |{} {:+.3} |", k.label(), show(k), worst);
-        }
-    }
+    println!("\n## The ray-caster with other increments (not the baseline), {cell} m\n");
     println!(
-        "\n## Precision and recall: the previous recommendation ({}), the recommended setting, the baseline\n",
-        PREVIOUS.label()
+        "| log | free, occupied log-odds | F1 | precision | recall | free called free | occupied called free | walls kept |"
     );
-    println!(
-        "| log | cell (m) | range (m) | map | F1 | precision | recall | occupied pixels | free cells |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for row in &scores {
-        println!("{row}");
-    }
-    println!(
-        "\n## The ray-caster with other increments (not the baseline), F1 and change from the baseline\n"
-    );
-    let mut header = String::from("| free, occupied log-odds |");
-    for name in LOGS {
-        for &cell in &args.cells {
-            for &range in &args.ranges {
-                header += &format!(" {name} {cell} m, {range} m |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for log in &logs {
+        for &(lf, lo) in &RAY_VARIANTS {
+            let r = replay_with(
+                &log.path,
+                &Options {
+                    settings: at(&OCCUPIED_ONLY, cell, range),
+                    baseline: true,
+                    baseline_log_odds: (lf, lo),
+                    ..Options::default()
+                },
+            );
+            if let Some(b) = r.baseline.as_ref() {
+                let bw = r.baseline_walls.map(|w| w.share()).unwrap_or(0.0);
+                let s = Scores::of(&log.reference, b, &log.fit, bw);
+                println!("| {} | {lf}, {lo} | {} |", log.name, s.columns());
             }
         }
-    }
-    println!("{header}");
-    println!("{}", "|---".repeat(header.matches('|').count() - 1) + "|");
-    for (vi, (lf, lo)) in RAY_VARIANTS.iter().enumerate() {
-        let mut row = format!("| {lf}, {lo} |");
-        for (li, _) in LOGS.iter().enumerate() {
-            for &cell in &args.cells {
-                for &range in &args.ranges {
-                    if let Some(v) = variants
-                        .iter()
-                        .find(|v| v.0 == li && v.1 == cell && v.2 == range && v.3 == vi)
-                    {
-                        row += &format!(" {:.3} ({:+.3}) |", v.4, v.4 - base(li, cell, range).0);
-                    }
-                }
-            }
-        }
-        println!("{row}");
     }
     println!("\npaper model: {}", Settings::paper().label());
-    println!(
-        "recommended (cpm-tools default): {}",
-        Settings::recommended_laser().label()
-    );
-    if let Some(best) = ranked.first() {
-        println!(
-            "best of this run: {} (worst margin {:+.3})",
-            best.0.label(),
-            best.1
-        );
-    }
-    println!("\n## Time (recommended setting and baseline, same run)\n");
-    println!(
-        "| log | cell (m) | range (m) | cpm update_scan ms/scan | baseline ms/scan | cpm whole replay s | with baseline and tracking s |"
-    );
-    println!("|---|---|---|---|---|---|---|");
-    for t in &timing {
-        println!("{t}");
-    }
-    let slowest = rows.iter().map(|r| r.ms_per_scan).fold(0.0, f64::max);
-    println!("\nslowest update_scan in the grid: {slowest:.3} ms per scan");
+    println!("recommended (cpm-tools default): {}", recommended.label());
+    println!("whole run: {:.0} s", started.elapsed().as_secs_f64());
 }

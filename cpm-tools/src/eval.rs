@@ -396,6 +396,85 @@ pub fn score<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit) -
     score_pixels(&Target::new(reference), &project(&occupied, fit))
 }
 
+/// How a map treats the picture's free and occupied pixels: what a planner
+/// reading the map at `map_server`'s thresholds would be told.
+///
+/// A picture pixel is *called occupied* if any map cell whose centre lies in
+/// it is occupied (`p` above 0.65), else *called free* if at least half of
+/// those cells are free (`p` below 0.196), else unknown. Cost: one pass over
+/// the map's cells and one over the picture's pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FreeSpace {
+    /// Share of the picture's free pixels the map calls free.
+    pub free_called_free: f64,
+    /// Share of the picture's occupied pixels the map calls free (a wall a
+    /// planner would drive into).
+    pub occupied_called_free: f64,
+    /// The picture's free pixels.
+    pub reference_free: usize,
+    /// The picture's occupied pixels.
+    pub reference_occupied: usize,
+}
+
+/// The [`FreeSpace`] score of `map` against `reference` placed by `fit`.
+pub fn free_space<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit) -> FreeSpace {
+    let (w, h) = (reference.width, reference.height);
+    // Per pixel: cells, free cells, any occupied.
+    let mut cells = vec![0u32; w * h];
+    let mut free = vec![0u32; w * h];
+    let mut occupied = vec![false; w * h];
+    let g = map.geometry();
+    let cs = f64::from(g.cell_size());
+    for iy in 0..map.height() {
+        let y = f64::from(g.origin_y()) + (iy as f64 + 0.5) * cs;
+        let v = ((fit.offset_y - y) / fit.scale).floor();
+        if !(v >= 0.0 && v < h as f64) {
+            continue;
+        }
+        for ix in 0..map.width() {
+            let x = f64::from(g.origin_x()) + (ix as f64 + 0.5) * cs;
+            let u = ((x - fit.offset_x) / fit.scale).floor();
+            if !(u >= 0.0 && u < w as f64) {
+                continue;
+            }
+            let k = v as usize * w + u as usize;
+            let class = map
+                .probability(ix, iy)
+                .map_or(Class::Unknown, Class::of_probability);
+            if let (Some(c), Some(f), Some(o)) =
+                (cells.get_mut(k), free.get_mut(k), occupied.get_mut(k))
+            {
+                *c += 1;
+                *f += u32::from(class == Class::Free);
+                *o |= class == Class::Occupied;
+            }
+        }
+    }
+    let mut out = FreeSpace::default();
+    let (mut ff, mut of) = (0usize, 0usize);
+    for (k, &class) in reference.class.iter().enumerate() {
+        let called_free = matches!(
+            (cells.get(k), free.get(k), occupied.get(k)),
+            (Some(&c), Some(&f), Some(&false)) if c > 0 && 2 * f >= c
+        );
+        match class {
+            Class::Free => {
+                out.reference_free += 1;
+                ff += usize::from(called_free);
+            }
+            Class::Occupied => {
+                out.reference_occupied += 1;
+                of += usize::from(called_free);
+            }
+            Class::Unknown => {}
+        }
+    }
+    let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    out.free_called_free = ratio(ff, out.reference_free);
+    out.occupied_called_free = ratio(of, out.reference_occupied);
+    out
+}
+
 /// The box from the 2nd to the 98th percentile of each coordinate: the
 /// extent of the walls, blind to a few stray cells at the end of long beams.
 fn robust_box(points: &[(f64, f64)]) -> Option<[f64; 4]> {
@@ -553,6 +632,20 @@ mod tests {
         assert!(
             (fit.offset_x + 2.0).abs() < 0.3 && (fit.offset_y - 4.0).abs() < 0.3,
             "{fit:?}"
+        );
+        // Free space: the synthetic map calls every free pixel free and no
+        // wall pixel free; an unknown map calls nothing free.
+        let fs = free_space(&reference, &map, &fit);
+        assert!(fs.free_called_free > 0.95, "{fs:?}");
+        assert!(fs.occupied_called_free < 0.05, "{fs:?}");
+        let unknown = ProbabilityMap::filled(120, 90, g, 0.5).unwrap();
+        let fs = free_space(&reference, &unknown, &fit);
+        assert_eq!((fs.free_called_free, fs.occupied_called_free), (0.0, 0.0));
+        let all_free = ProbabilityMap::filled(120, 90, g, 0.01).unwrap();
+        let fs = free_space(&reference, &all_free, &fit);
+        assert!(
+            fs.free_called_free > 0.95 && fs.occupied_called_free > 0.95,
+            "{fs:?}"
         );
         // An empty map cannot be aligned.
         let empty = ProbabilityMap::filled(10, 10, g, 0.5).unwrap();

@@ -79,6 +79,23 @@ impl<C: cpm::Cell> Occupancy for GridView<'_, C> {
     }
 }
 
+/// A fixed-size `cpm` map is a map wherever one is expected: `&map`, no
+/// `&map.view()` needed.
+impl<const W: usize, const H: usize, C: cpm::Cell> Occupancy for cpm::Grid<W, H, C> {
+    fn width(&self) -> usize {
+        W
+    }
+    fn height(&self) -> usize {
+        H
+    }
+    fn geometry(&self) -> Geometry {
+        cpm::Grid::geometry(self)
+    }
+    fn probability(&self, ix: usize, iy: usize) -> Option<f32> {
+        cpm::Grid::probability(self, ix, iy)
+    }
+}
+
 impl<C: cpm::Cell> Occupancy for HeapGrid<C> {
     fn width(&self) -> usize {
         HeapGrid::width(self)
