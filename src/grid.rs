@@ -309,8 +309,9 @@ impl<const W: usize, const H: usize, C: Cell> Grid<W, H, C> {
 
     /// Put the map in the world with its geometry and clamp bounds, every
     /// cell unknown: writes 0.5 into each of the `W·H` cells (a `memset`-like
-    /// loop; on a Cortex-M4F about 1.5 instructions per cell, see the
-    /// firmware table in the README).
+    /// loop; measured by `.ci/firmware` under QEMU at about 4 instructions
+    /// per `f32` cell on a Cortex-M4F, 16,480 for 4,096 cells, and 5 on a
+    /// Cortex-M0, 5,188 for 1,024; `docs/FIRMWARE.md`).
     pub fn place(&mut self, geometry: Geometry, clamp: Clamp) {
         self.geometry = geometry;
         self.clamp = clamp;

@@ -62,8 +62,10 @@ pub struct Rig<'p, const N: usize> {
 /// What one rig cycle did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct RigUpdate {
-    /// Map cells changed, summed over the sensors (a cell seen by two sensors
-    /// counts twice).
+    /// Map cells given evidence (cells of the cone classified free or occupied),
+    /// summed over the sensors: a cell seen by two sensors counts twice, and
+    /// a cell already on the clamp bound the evidence pushes against counts
+    /// though its value does not change. Not the number of cells changed.
     pub updated: usize,
     /// Cells skipped because they were off the map, summed over the sensors.
     pub off_map: usize,

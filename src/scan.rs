@@ -27,7 +27,10 @@ pub const RESYNC_BEAMS: usize = 64;
 /// What one scan did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ScanUpdate {
-    /// Map cells changed, summed over the beams.
+    /// Map cells given evidence (cells of the cone classified free or occupied),
+    /// summed over the beams: a cell seen by two beams counts twice, and a
+    /// cell already on the clamp bound the evidence pushes against counts
+    /// though its value does not change. Not the number of cells changed.
     pub updated: usize,
     /// Cells skipped because they were off the map, summed over the beams.
     pub off_map: usize,

@@ -188,6 +188,19 @@ struct Clearing {
     free_after_10: usize,
 }
 
+impl Clearing {
+    /// The table's three columns (blank if not measured).
+    fn show(&self) -> String {
+        if self.median == 0 {
+            return " | | ".into();
+        }
+        format!(
+            "{}, {} | {:.3} | {}",
+            self.median, self.p90, self.read_free, self.free_after_10
+        )
+    }
+}
+
 /// Follows each cell's probability scan by scan.
 struct Tracker {
     before: Vec<f32>,
@@ -623,16 +636,19 @@ fn main() {
                 let r = replay(&log.path, s, true);
                 let Ok(v) = r.map.view() else { continue };
                 let sc = Scores::of(&log.reference, &v, &log.fit, r.walls.share());
-                let (ours, theirs) = clearing(&log.path, s, &r.map);
+                // Followed scan by scan at the search's cell size only (a
+                // pass over the whole map per scan).
+                let (ours, theirs) = if c == cell {
+                    clearing(&log.path, s, &r.map)
+                } else {
+                    (Clearing::default(), Clearing::default())
+                };
+                let (ours, theirs) = (ours.show(), theirs.show());
                 let scans = r.scans.max(1) as f64;
                 println!(
-                    "| {} | {c} | {label} | {} | {}, {} | {:.3} | {} | {:.3} |",
+                    "| {} | {c} | {label} | {} | {ours} | {:.3} |",
                     log.name,
                     sc.columns(),
-                    ours.median,
-                    ours.p90,
-                    ours.read_free,
-                    ours.free_after_10,
                     r.update_seconds / scans * 1e3
                 );
                 if base_row.is_empty()
@@ -641,13 +657,9 @@ fn main() {
                     let bw = r.baseline_walls.map(|w| w.share()).unwrap_or(0.0);
                     let bs = Scores::of(&log.reference, b, &log.fit, bw);
                     base_row = format!(
-                        "| {} | {c} | baseline | {} | {}, {} | {:.3} | {} | {:.3} |",
+                        "| {} | {c} | baseline | {} | {theirs} | {:.3} |",
                         log.name,
                         bs.columns(),
-                        theirs.median,
-                        theirs.p90,
-                        theirs.read_free,
-                        theirs.free_after_10,
                         r.baseline_seconds / scans * 1e3
                     );
                 }
