@@ -278,6 +278,6 @@ mod tests {
                 fault: Fault::CellSizeMismatch
             }
         );
-        assert!(core::mem::size_of::<Fault>() == 1);
+        assert!(size_of::<Fault>() == 1);
     }
 }

@@ -284,7 +284,7 @@ impl<const W: usize, const H: usize, C: Cell> Grid<W, H, C> {
     /// An unknown map that is not placed in the world yet: every byte is
     /// zero, so a `static` of it goes to `.bss` and costs RAM but no flash.
     /// [`Grid::place`] it at boot before use. Until then it holds no
-    /// evidence: updates fail with [`Error::CellSizeMismatch`], merges with
+    /// evidence: updates fail with [`Error::NotPlaced`], merges with
     /// [`Error::GeometryMismatch`], world-point queries return `None`, and
     /// cells read 0.5 (their bytes are 0.0, which [`Grid::cells`] shows).
     ///
@@ -803,8 +803,8 @@ mod tests {
         let mut g: Grid<16, 16> = Grid::unplaced();
         assert_eq!(g.geometry().cell_size(), 0.0);
         let at = Pose::new(0.5, 0.5, 0.0);
-        assert_eq!(g.update(&sonar, at, 1.0), Err(Error::CellSizeMismatch));
-        assert_eq!(g.update(&empty, at, 1.0), Err(Error::CellSizeMismatch));
+        assert_eq!(g.update(&sonar, at, 1.0), Err(Error::NotPlaced));
+        assert_eq!(g.update(&empty, at, 1.0), Err(Error::NotPlaced));
         let placed: Grid<16, 16> = Grid::new(geo());
         assert_eq!(g.merge(&placed), Err(Error::GeometryMismatch));
         assert_eq!(g.cell_of(0.0, 0.0), None);

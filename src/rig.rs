@@ -210,6 +210,7 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// or a pattern that does not fit the map: [`Error::cause`] gives the
     /// plain [`Error::NonFinite`], [`Error::NegativeRange`] or
     /// [`Error::CellSizeMismatch`]); [`Error::NonFinite`] for a bad pose;
+    /// [`Error::NotPlaced`] for a grid not placed yet;
     /// [`Error::CoordinateOutOfRange`] for a map too far from zero;
     /// [`Error::PoseOffMap`] if the robot is outside the map (sensors mounted
     /// beyond the edge of a robot on the edge are fine). The map is unchanged

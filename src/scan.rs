@@ -58,7 +58,7 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// or negative, with its index and [`Fault`](crate::Fault)
     /// ([`Error::cause`] gives the plain [`Error::NonFinite`] or
     /// [`Error::NegativeRange`]); [`Error::NonFinite`] for a NaN/∞ pose or
-    /// angle; [`Error::CellSizeMismatch`],
+    /// angle; [`Error::NotPlaced`], [`Error::CellSizeMismatch`],
     /// [`Error::CoordinateOutOfRange`], [`Error::PoseOffMap`] if the sensor
     /// is outside the map. The map is unchanged on error.
     ///
@@ -210,7 +210,10 @@ mod tests {
         let before = map.cells().to_vec();
         assert_eq!(
             map.update_scan(&p, sensor, -1.5, step, &ranges),
-            Err(Error::NonFinite)
+            Err(Error::Beam {
+                index: 90,
+                fault: crate::Fault::NonFinite
+            })
         );
         assert_eq!(map.cells(), &before[..]);
         ranges[90] = Measurement::Skip;

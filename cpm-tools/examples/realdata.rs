@@ -23,6 +23,12 @@
 //! `100 · (free − free_b) + 2`, `100 · (occ_b − occ)`): the goal holds
 //! exactly when the slack is at least 0. On each log the setting of the
 //! grid with the largest slack is chosen, and scored on the other log.
+//!
+//! When no setting of the grid meets the goal on a log, a second rule says
+//! what a planner needs first: walls. Among the settings with occupied F1
+//! at least the baseline's and no more of the picture's occupied pixels
+//! called free than the baseline, the one that calls the most free pixels
+//! free; chosen on each log and scored on the other in the same way.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -150,6 +156,11 @@ impl Scores {
             occupied_free: fs.occupied_called_free,
             walls,
         }
+    }
+
+    /// The second rule's walls-first test (see the module docs).
+    fn keeps_walls(&self, base: &Scores) -> bool {
+        self.f1 >= base.f1 && self.occupied_free <= base.occupied_free
     }
 
     /// The least margin over the goal, in points (see the module docs).
@@ -570,41 +581,48 @@ fn main() {
     // Cross-validation: chosen on one log, scored on the other.
     println!("## Cross-validation at {cell} m\n");
     println!(
-        "| chosen on | setting | slack there | scored on | F1 (baseline) | free called free (baseline) | occupied called free (baseline) | slack |"
+        "| rule | chosen on | setting | slack there | scored on | F1 (baseline) | free called free (baseline) | occupied called free (baseline) | slack |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
-    let mut chosen: Vec<Settings> = Vec::new();
-    for (li, log) in logs.iter().enumerate() {
-        let oi = 1 - li;
-        let (Some(mine), Some(other), Some(b), Some(ob)) =
-            (rows.get(li), rows.get(oi), base.get(li), base.get(oi))
-        else {
-            continue;
-        };
-        let Some((s, sc)) = mine
-            .iter()
-            .max_by(|x, y| x.1.slack(b).total_cmp(&y.1.slack(b)))
-        else {
-            continue;
-        };
-        if let Some((_, t)) = other.iter().find(|(t, _)| key(t) == key(s)) {
-            println!(
-                "| {} | {} | {:+.2} | {} | {:.3} ({:.3}) | {:.1}% ({:.1}%) | {:.2}% ({:.2}%) | {:+.2} |",
-                log.name,
-                s.label(),
-                sc.slack(b),
-                LOGS.get(oi).unwrap_or(&""),
-                t.f1,
-                ob.f1,
-                100.0 * t.free,
-                100.0 * ob.free,
-                100.0 * t.occupied_free,
-                100.0 * ob.occupied_free,
-                t.slack(ob)
-            );
-        }
-        if !chosen.iter().any(|c| key(c) == key(s)) {
-            chosen.push(*s);
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let mut chosen: Vec<(String, Settings)> = Vec::new();
+    for rule in ["goal", "walls first"] {
+        for (li, log) in logs.iter().enumerate() {
+            let oi = 1 - li;
+            let (Some(mine), Some(other), Some(b), Some(ob)) =
+                (rows.get(li), rows.get(oi), base.get(li), base.get(oi))
+            else {
+                continue;
+            };
+            let pick = if rule == "goal" {
+                mine.iter()
+                    .max_by(|x, y| x.1.slack(b).total_cmp(&y.1.slack(b)))
+            } else {
+                mine.iter()
+                    .filter(|x| x.1.keeps_walls(b))
+                    .max_by(|x, y| x.1.free.total_cmp(&y.1.free))
+            };
+            let Some((s, sc)) = pick else {
+                continue;
+            };
+            if let Some((_, t)) = other.iter().find(|(t, _)| key(t) == key(s)) {
+                println!(
+                    "| {rule} | {} | {} | {:+.2} | {} | {:.3} ({:.3}) | {:.1}% ({:.1}%) | {:.2}% ({:.2}%) | {:+.2} |",
+                    log.name,
+                    s.label(),
+                    sc.slack(b),
+                    LOGS.get(oi).unwrap_or(&""),
+                    t.f1,
+                    ob.f1,
+                    100.0 * t.free,
+                    100.0 * ob.free,
+                    100.0 * t.occupied_free,
+                    100.0 * ob.occupied_free,
+                    t.slack(ob)
+                );
+            }
+            if !chosen.iter().any(|(_, c)| key(c) == key(s)) {
+                chosen.push((format!("{rule}, chosen on {}", log.name), *s));
+            }
         }
     }
     println!("\nsearch: {search_seconds:.0} s\n");
@@ -613,14 +631,14 @@ fn main() {
     let recommended = Settings::recommended_laser();
     let mut finalists: Vec<(String, Settings)> = vec![
         ("paper".into(), Settings::paper()),
-        ("occupied F1 only".into(), OCCUPIED_ONLY),
+        ("previous (occupied F1 only)".into(), OCCUPIED_ONLY),
     ];
     if key(&recommended) != key(&OCCUPIED_ONLY) {
         finalists.push(("recommended".into(), recommended));
     }
-    for (i, c) in chosen.iter().enumerate() {
+    for (label, c) in &chosen {
         if !finalists.iter().any(|(_, f)| key(f) == key(c)) {
-            finalists.push((format!("chosen on {}", LOGS.get(i).unwrap_or(&"")), *c));
+            finalists.push((label.clone(), *c));
         }
     }
     println!("## Finalists and the baseline, whole logs, {range} m\n");

@@ -139,7 +139,7 @@ impl Settings {
     /// use cpm_tools::replay::Settings;
     /// let s = Settings::recommended_laser();
     /// assert_eq!(s.no_return, NoEcho::Ignore);
-    /// assert_eq!((s.free_floor, s.occupied_floor), (0.48, 0.36));
+    /// assert_eq!((s.free_floor, s.occupied_floor), (0.47, 0.36));
     /// assert_eq!(s.oversample, 2);
     /// assert_eq!(Settings::default(), s);
     /// assert_eq!(Settings::paper().no_return, NoEcho::FreeToRange);
@@ -149,7 +149,7 @@ impl Settings {
             cell_size: 0.1,
             max_range: 30.0,
             no_return: NoEcho::Ignore,
-            free_floor: 0.48,
+            free_floor: 0.47,
             occupied_floor: 0.36,
             certainty_floor: None,
             clamp: Clamp::PAPER,

@@ -102,8 +102,10 @@ use target::*;
 /// What one reading did to the map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Update {
-    /// Cells of the map that the reading changed the evidence of (free or
-    /// occupied, inside the cone).
+    /// Map cells given evidence: the cells of the cone classified free or
+    /// occupied (Eq. 2). A cell already on the clamp bound that the
+    /// evidence pushes against counts though its value does not change, so
+    /// this is not the number of cells whose value changed.
     pub updated: usize,
     /// Cells of the region the reading covers that lie off the map, counted
     /// by interval, at no cost per cell. An upper bound on the off-map cells
@@ -148,8 +150,9 @@ impl<C: Cell> GridViewMut<'_, C> {
     ///
     /// # Errors
     /// [`Error::NonFinite`] for a NaN/∞ pose or reading,
-    /// [`Error::NegativeRange`], [`Error::CellSizeMismatch`] if the pattern
-    /// was built for another cell size, [`Error::CoordinateOutOfRange`] if the
+    /// [`Error::NegativeRange`], [`Error::NotPlaced`] for a grid not placed
+    /// yet, [`Error::CellSizeMismatch`] if the pattern is empty or was built
+    /// for another cell size, [`Error::CoordinateOutOfRange`] if the
     /// map reaches farther than `MAX_COORDINATE_CELLS` from zero,
     /// [`Error::PoseOffMap`] if the sensor is outside the map. The map is
     /// unchanged on error.
@@ -196,10 +199,14 @@ pub(crate) fn check_cell_size<C: Cell>(
     pattern: &PatternRef<'_>,
     grid: &GridViewMut<'_, C>,
 ) -> Result<(), Error> {
-    // An empty pattern and an unplaced grid both have cell size 0: they
-    // match each other but nothing else, and must not scan.
+    // An unplaced grid and an empty pattern both have cell size 0: the
+    // grid is refused first (it is the grid that must be placed), then any
+    // pattern of another cell size, the empty one included.
+    let grid_cs = grid.layout().geometry.cell_size();
     let cs = pattern.meta.cell_size;
-    if cs == grid.layout().geometry.cell_size() && cs > 0.0 {
+    if grid_cs <= 0.0 {
+        Err(Error::NotPlaced)
+    } else if cs == grid_cs {
         Ok(())
     } else {
         Err(Error::CellSizeMismatch)
