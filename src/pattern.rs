@@ -771,9 +771,10 @@ impl<const N: usize> Pattern<N> {
     /// so on real logs a high free floor keeps walls that later free readings
     /// would erase, and an occupied floor that leaves one echo just below
     /// the map reader's occupied threshold keeps lone returns from clutter
-    /// out of the map until a second echo confirms them: `(0.48, 0.36)` with
-    /// map_server's 0.65 is the measured best on the shared CARMEN logs (see
-    /// the README's table).
+    /// out of the map until a second echo confirms them: `(0.47, 0.36)` with
+    /// map_server's 0.65 is the setting recommended for a 2-D laser, chosen
+    /// by cross-validation on two real logs for walls and free space (see
+    /// the repository's `docs/REALDATA.md`).
     ///
     /// Cost: two `max` per visited cell; the pattern's table is unchanged
     /// (a later [`Pattern::build`] resets the floors). Composes with

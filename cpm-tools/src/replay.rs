@@ -115,16 +115,17 @@ impl Settings {
         }
     }
 
-    /// The setting recommended for a 2-D laser, chosen on the two shared
-    /// CARMEN logs (`docs/REALDATA.md`): a "no return" is ignored (glass,
-    /// black or distant surfaces); an occupied reading puts a cell at no
-    /// more than 0.64 and a free one at no less than 0.48 (occupied floor
-    /// 0.36, free floor 0.48); the paper's clamp; a pattern oversampled
-    /// twice (`K = 2`); 0.1 m cells, 30 m.
+    /// The setting recommended for a 2-D laser, chosen by cross-validation
+    /// on the two shared CARMEN logs for walls and free space
+    /// (`docs/REALDATA.md`): a "no return" is ignored (glass, black or
+    /// distant surfaces); an occupied reading puts a cell at no more than
+    /// 0.64 and a free one at no less than 0.47 (occupied floor 0.36, free
+    /// floor 0.47); the paper's clamp; a pattern oversampled twice (`K =
+    /// 2`); 0.1 m cells, 30 m.
     ///
     /// What the floors mean at `map_server`'s occupied threshold of 0.65:
     /// **one echo alone does not make a wall** (0.64), two do (0.76), and
-    /// about seven free readings undo one echo (log-odds −0.080 per free
+    /// about five free readings undo one echo (log-odds −0.120 per free
     /// reading against +0.575 per echo). A lone return (furniture glimpsed
     /// through a door, a far stray echo) is no longer drawn, let alone a
     /// cone wide, while a wall is seen many times. Most of the gain over

@@ -221,7 +221,7 @@ fn program_writes_the_map_files() {
     assert!(stdout.contains("walls kept cpm: "), "{stdout}");
     assert!(stdout.contains("0 bad beams skipped"), "{stdout}");
     assert!(
-        stdout.contains("settings: no-return=free free=0.48 occupied=0.36 clamp=paper k=2"),
+        stdout.contains("settings: no-return=free free=0.47 occupied=0.36 clamp=paper k=2"),
         "{stdout}"
     );
     for f in ["map.png", "map.pgm", "map.yaml"] {

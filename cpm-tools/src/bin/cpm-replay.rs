@@ -56,7 +56,7 @@ enum AnglesArg {
 /// .gz read transparently) into a cpm occupancy map.
 ///
 /// The sensor model defaults to the setting recommended for a 2-D laser
-/// (no return ignored, free floor 0.48, occupied floor 0.36, paper
+/// (no return ignored, free floor 0.47, occupied floor 0.36, paper
 /// clamp, pattern oversampled twice, 0.1 m, 30 m); --paper
 /// starts from the paper's model instead (no return frees the cone, no
 /// floors). Each flag below overrides one value of that starting point.
@@ -81,7 +81,7 @@ struct Args {
     #[arg(long, value_parser = parse_no_return)]
     no_return: Option<NoEcho>,
     /// A free reading puts a cell at no less than this, in [0, 0.5)
-    /// [default: 0.48; --paper: 0].
+    /// [default: 0.47; --paper: 0].
     #[arg(long)]
     free_floor: Option<f32>,
     /// An occupied reading puts a cell at no more than 1 - this, in
