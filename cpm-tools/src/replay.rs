@@ -46,16 +46,17 @@
 //!
 //! | log, cell | paper model F1 / walls | recommended F1 / walls | baseline F1 / walls |
 //! |---|---|---|---|
-//! | ACES, 10 cm | 0.749 / 0.422 | 0.849 / 0.875 | 0.833 / 0.827 |
-//! | ACES, 5 cm | 0.766 / 0.340 | 0.841 / 0.831 | 0.822 / 0.756 |
-//! | CSAIL, 10 cm | 0.631 / 0.367 | 0.981 / 0.889 | 0.978 / 0.816 |
-//! | CSAIL, 5 cm | 0.767 / 0.282 | 0.982 / 0.878 | 0.977 / 0.772 |
+//! | ACES, 10 cm | 0.749 / 0.422 | 0.841 / 0.847 | 0.833 / 0.827 |
+//! | ACES, 5 cm | 0.766 / 0.340 | 0.833 / 0.785 | 0.822 / 0.756 |
+//! | CSAIL, 10 cm | 0.631 / 0.367 | 0.981 / 0.860 | 0.978 / 0.816 |
+//! | CSAIL, 5 cm | 0.767 / 0.282 | 0.981 / 0.842 | 0.977 / 0.772 |
 //!
-//! The recommended setting ([`Settings::recommended_laser`]) beats the
-//! ray-casting baseline's F1 on both logs at both cell sizes (by
-//! 0.003–0.019), mostly by precision: one echo alone does not make a cell
-//! occupied, so most lone returns are not drawn. It keeps more of its walls on
-//! all four. `update_scan` costs 0.2–0.9 ms per scan; a whole log replays
+//! The recommended setting ([`Settings::recommended_laser`], chosen by
+//! cross-validation on walls and free space) beats the ray-casting
+//! baseline's F1 on both logs at both cell sizes (by 0.003–0.011), mostly
+//! by precision: one echo alone does not make a cell occupied, so most lone
+//! returns are not drawn. It keeps more of its walls on all four, but calls
+//! less of the free space free (up to 5.8 points less on CSAIL). `update_scan` costs 0.2–0.9 ms per scan; a whole log replays
 //! in 0.1–0.25 s at 10 cm.
 
 use std::fmt;
