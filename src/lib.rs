@@ -96,8 +96,9 @@
 //! | map quality, ROS export | [`quality`], [`ros`] |
 //!
 //! Choices where the paper is silent or ambiguous are documented next to
-//! their code and tested; the repository's README lists them with the
-//! measurements (placement error, cost, memory, firmware sizes).
+//! their code and tested; the repository's `docs/MODEL.md` lists them, and
+//! its `docs/` the measurements (placement error, cost, memory, firmware
+//! sizes, real laser logs).
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
