@@ -30,6 +30,8 @@ use core::fmt;
 /// # Ok::<(), cpm::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum Error {
     /// A number that must be finite was NaN or infinite (a reading, a pose, a

@@ -26,6 +26,8 @@ pub const RESYNC_BEAMS: usize = 64;
 
 /// What one scan did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ScanUpdate {
     /// Map cells given evidence (cells of the cone classified free or occupied),
     /// summed over the beams: a cell seen by two beams counts twice, and a
