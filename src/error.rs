@@ -55,16 +55,18 @@ pub enum Error {
         /// Entries the buffer holds.
         capacity: usize,
     },
-    /// A pattern does not match the grid it is applied to: it was built for
-    /// another cell size, or it is [empty](crate::Pattern::empty). (Two grids
-    /// of different cell sizes are [`Error::GeometryMismatch`]; a grid not
-    /// placed yet is [`Error::NotPlaced`].)
+    /// Two cell sizes differ where they must match: a pattern's and the
+    /// grid's it is applied to (or the pattern is
+    /// [empty](crate::Pattern::empty)), or a window's and the map's it is
+    /// merged into ([`crate::GridViewMut::merge_window`]). A grid not placed
+    /// yet is [`Error::NotPlaced`]; two whole grids that differ are
+    /// [`Error::GeometryMismatch`].
     CellSizeMismatch,
     /// The pose puts the sensor (for a single reading) or the robot (for a
     /// rig) outside the map.
     PoseOffMap,
-    /// Two grids differ in width, height, cell size or origin (for a window
-    /// merge: in cell size), or one of them is not placed yet.
+    /// Two grids differ in width, height, cell size or origin, or one of
+    /// them is not placed yet.
     GeometryMismatch,
     /// The grid is not placed in the world yet ([`crate::Grid::unplaced`]):
     /// [`crate::Grid::place`] it before updating it.
@@ -115,6 +117,8 @@ pub enum Error {
 /// What was wrong with one sensor of a rig or one beam of a scan
 /// ([`Error::Sensor`], [`Error::Beam`]). One byte.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum Fault {
     /// The reading is NaN or infinite ([`Error::NonFinite`]).
@@ -200,7 +204,7 @@ impl fmt::Display for Error {
                 "the pattern needs {needed} entries but its buffer holds {capacity}"
             ),
             Error::CellSizeMismatch => f.write_str(
-                "the pattern is empty or was built for another cell size than the grid's",
+                "the cell sizes differ (a pattern's and the grid's, or a window's and the map's), or the pattern is empty",
             ),
             Error::PoseOffMap => f.write_str("the pose is outside the map"),
             Error::GeometryMismatch => {

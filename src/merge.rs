@@ -60,7 +60,7 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// sizes must match; the window must lie wholly inside this map.
     ///
     /// # Errors
-    /// [`Error::GeometryMismatch`] for different cell sizes,
+    /// [`Error::CellSizeMismatch`] for different cell sizes,
     /// [`Error::WindowOffMap`] if the window does not fit at that offset.
     /// This map is unchanged on error.
     ///
@@ -83,7 +83,7 @@ impl<C: Cell> GridViewMut<'_, C> {
         let window = window.as_grid();
         let layout = *self.layout();
         if window.geometry().cell_size() != layout.geometry.cell_size() {
-            return Err(Error::GeometryMismatch);
+            return Err(Error::CellSizeMismatch);
         }
         let fits = |offset: usize, len: usize, room: usize| {
             offset.checked_add(len).is_some_and(|end| end <= room)
@@ -207,6 +207,6 @@ mod tests {
         let coarse = Geometry::new(0.2, 0.0, 0.0).unwrap();
         let mut d = [0.5f32; 4];
         let w2 = GridViewMut::from_slice(&mut d, 2, 2, coarse, Clamp::PAPER).unwrap();
-        assert_eq!(map.merge_window(&w2, 0, 0), Err(Error::GeometryMismatch));
+        assert_eq!(map.merge_window(&w2, 0, 0), Err(Error::CellSizeMismatch));
     }
 }

@@ -473,12 +473,12 @@ proptest! {
             prop_assume!(cs != CS);
             let window = GridViewMut::from_slice(&mut wc, w, h, window_at(cs), clamp).unwrap();
             // Another cell size where the window would fit.
-            prop_assert_eq!(grid.merge_window(&window, fx, fy), Err(Error::GeometryMismatch));
+            prop_assert_eq!(grid.merge_window(&window, fx, fy), Err(Error::CellSizeMismatch));
             prop_assert_eq!(bits(grid.cells()), before.clone());
             // Both faults: either error (their precedence is not documented).
             let r = grid.merge_window(&window, ox, oy);
             prop_assert!(
-                r == Err(Error::GeometryMismatch) || r == Err(Error::WindowOffMap),
+                r == Err(Error::CellSizeMismatch) || r == Err(Error::WindowOffMap),
                 "{r:?}"
             );
             prop_assert_eq!(bits(grid.cells()), before.clone());

@@ -141,7 +141,9 @@ pub const CPM_E_LINK_OTHER: i32 = -69;
 
 /// The code of a core error.
 pub(crate) fn of_error(e: Error) -> i32 {
-    match e {
+    // A rig's sensor or a scan's beam error is coded by its cause (the C
+    // API reports no index).
+    match e.cause() {
         Error::NonFinite => CPM_E_NON_FINITE,
         Error::NegativeRange => CPM_E_NEGATIVE_RANGE,
         Error::NonPositiveLength => CPM_E_NON_POSITIVE_LENGTH,
@@ -159,6 +161,10 @@ pub(crate) fn of_error(e: Error) -> i32 {
         Error::InvalidProbability => CPM_E_INVALID_PROBABILITY,
         Error::LengthOutOfRange => CPM_E_LENGTH_OUT_OF_RANGE,
         Error::CoordinateOutOfRange => CPM_E_COORDINATE_OUT_OF_RANGE,
+        // An update of a map not placed yet: the core reported it as a cell
+        // size mismatch before it had a variant of its own; the C API keeps
+        // that code.
+        Error::NotPlaced => CPM_E_CELL_SIZE_MISMATCH,
         _ => CPM_E_OTHER,
     }
 }
