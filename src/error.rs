@@ -115,11 +115,15 @@ pub enum Error {
 }
 
 /// What was wrong with one sensor of a rig or one beam of a scan
-/// ([`Error::Sensor`], [`Error::Beam`]). One byte.
+/// ([`Error::Sensor`], [`Error::Beam`]). 4 bytes (`repr(u32)`): with a
+/// one-byte `Fault` the layout of [`Error`] changed and the Cortex-M0
+/// footprint firmware's update + rig + merge grew by 624 bytes of flash
+/// (`bash .ci/firmware`'s footprint build); at 4 bytes it grows by 28.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
+#[repr(u32)]
 pub enum Fault {
     /// The reading is NaN or infinite ([`Error::NonFinite`]).
     NonFinite,
@@ -284,6 +288,6 @@ mod tests {
                 fault: Fault::CellSizeMismatch
             }
         );
-        assert!(size_of::<Fault>() == 1);
+        assert!(size_of::<Fault>() == 4);
     }
 }

@@ -75,8 +75,8 @@
 use crate::bayes::{SKIP_BOUND_CELLS, carries_evidence, max_nonnegative, mul};
 use crate::cell::{Cell, fuse_evidence_unskipped};
 use crate::classify::{Bands, FixedBands, Reading};
-use crate::grid::GridViewMut;
 use crate::grid::Layout;
+use crate::grid::{Geometry, GridViewMut};
 use crate::pattern::AsPattern;
 use crate::pattern::PatternRef;
 use crate::pattern::Table;
@@ -208,10 +208,12 @@ pub(crate) fn check_cell_size<C: Cell>(
     // pattern of another cell size, the empty one included.
     let grid_cs = grid.layout().geometry.cell_size();
     let cs = pattern.meta.cell_size;
-    if grid_cs <= 0.0 {
-        Err(Error::NotPlaced)
-    } else if cs == grid_cs {
+    if cs == grid_cs && cs > 0.0 {
         Ok(())
+    } else if grid_cs.to_bits() == Geometry::UNPLACED.cell_size().to_bits() {
+        // The only geometry with a cell size of 0 (a placed one has at
+        // least MIN_CELL_SIZE): compared as bits, no soft-float call.
+        Err(Error::NotPlaced)
     } else {
         Err(Error::CellSizeMismatch)
     }
