@@ -294,7 +294,7 @@ impl<const W: usize, const H: usize, C: Cell> Grid<W, H, C> {
     /// An unknown map that is not placed in the world yet: every byte is
     /// zero, so a `static` of it goes to `.bss` and costs RAM but no flash.
     /// [`Grid::place`] it at boot before use. Until then it holds no
-    /// evidence: updates fail with [`Error::CellSizeMismatch`], merges with
+    /// evidence: updates fail with [`Error::NotPlaced`], merges with
     /// [`Error::GeometryMismatch`], world-point queries return `None`, and
     /// cells read 0.5 (their bytes are 0.0, which [`Grid::cells`] shows).
     ///
@@ -319,8 +319,9 @@ impl<const W: usize, const H: usize, C: Cell> Grid<W, H, C> {
 
     /// Put the map in the world with its geometry and clamp bounds, every
     /// cell unknown: writes 0.5 into each of the `W·H` cells (a `memset`-like
-    /// loop; on a Cortex-M4F about 1.5 instructions per cell, see the
-    /// firmware table in the README). A clamp the cell type cannot hold
+    /// loop; measured by `.ci/firmware` under QEMU at about 4 instructions
+    /// per `f32` cell on a Cortex-M4F, 16,480 for 4,096 cells, and 5 on a
+    /// Cortex-M0, 5,188 for 1,024; `docs/FIRMWARE.md`). A clamp the cell type cannot hold
     /// gives a map that refuses updates and merges, as [`Grid::with_clamp`].
     pub fn place(&mut self, geometry: Geometry, clamp: Clamp) {
         self.geometry = geometry;
@@ -817,8 +818,8 @@ mod tests {
         let mut g: Grid<16, 16> = Grid::unplaced();
         assert_eq!(g.geometry().cell_size(), 0.0);
         let at = Pose::new(0.5, 0.5, 0.0);
-        assert_eq!(g.update(&sonar, at, 1.0), Err(Error::CellSizeMismatch));
-        assert_eq!(g.update(&empty, at, 1.0), Err(Error::CellSizeMismatch));
+        assert_eq!(g.update(&sonar, at, 1.0), Err(Error::NotPlaced));
+        assert_eq!(g.update(&empty, at, 1.0), Err(Error::NotPlaced));
         let placed: Grid<16, 16> = Grid::new(geo());
         assert_eq!(g.merge(&placed), Err(Error::GeometryMismatch));
         assert_eq!(g.cell_of(0.0, 0.0), None);

@@ -64,8 +64,10 @@ pub struct Rig<'p, const N: usize> {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RigUpdate {
-    /// Map cells changed, summed over the sensors (a cell seen by two sensors
-    /// counts twice).
+    /// Map cells given evidence (cells of the cone classified free or occupied),
+    /// summed over the sensors: a cell seen by two sensors counts twice, and
+    /// a cell already on the clamp bound the evidence pushes against counts
+    /// though its value does not change. Not the number of cells changed.
     pub updated: usize,
     /// Cells skipped because they were off the map, summed over the sensors.
     pub off_map: usize,
@@ -141,9 +143,10 @@ impl<'p, const N: usize> Rig<'p, N> {
     ///
     /// # Errors
     /// [`Error::ReadingCountMismatch`] unless there is one reading per
-    /// sensor; [`Error::NonFinite`] / [`Error::NegativeRange`] for a bad
-    /// reading or pose; [`Error::CellSizeMismatch`] if a pattern does not fit
-    /// the map; [`Error::PoseOffMap`] if the robot is outside the map
+    /// sensor; [`Error::Sensor`] (with the sensor's index and a
+    /// [`Fault`](crate::Fault): a NaN, infinite or negative reading, or a
+    /// pattern that does not fit the map) for the first bad sensor;
+    /// [`Error::NonFinite`] for a bad pose; [`Error::PoseOffMap`] if the robot is outside the map
     /// (sensors mounted beyond the edge of a robot on the edge are fine).
     /// The map is unchanged on error.
     fn apply_to<C: Cell, M: Into<Measurement> + Copy>(
@@ -164,9 +167,9 @@ impl<'p, const N: usize> Rig<'p, N> {
         // count how each was read, then interpret each again while applying
         // it: no copy of the readings, and only two sums live in the loop.
         let mut total = RigUpdate::default();
-        for (mount, &m) in self.mounts.iter().zip(readings) {
-            check_cell_size(&mount.pattern, grid)?;
-            match Reading::new(m, &mount.pattern.meta.fov)? {
+        for (k, (mount, &m)) in self.mounts.iter().zip(readings).enumerate() {
+            check_cell_size(&mount.pattern, grid).map_err(|e| Error::at_sensor(k, e))?;
+            match Reading::new(m, &mount.pattern.meta.fov).map_err(|e| Error::at_sensor(k, e))? {
                 Reading::NoEcho => total.no_echo += 1,
                 Reading::Ignored => total.ignored += 1,
                 Reading::Skipped => total.skipped += 1,
@@ -204,9 +207,13 @@ impl<C: Cell> GridViewMut<'_, C> {
     ///
     /// # Errors
     /// [`Error::ReadingCountMismatch`] unless there is one reading per
-    /// sensor; [`Error::NonFinite`] / [`Error::NegativeRange`] for a bad
-    /// reading or pose; [`Error::CellSizeMismatch`] if a pattern does not fit
-    /// the map; [`Error::CoordinateOutOfRange`] for a map too far from zero;
+    /// sensor; [`Error::Sensor`] for the first bad sensor, with its index
+    /// and its [`Fault`](crate::Fault) (a NaN, infinite or negative reading,
+    /// or a pattern that does not fit the map: [`Error::cause`] gives the
+    /// plain [`Error::NonFinite`], [`Error::NegativeRange`] or
+    /// [`Error::CellSizeMismatch`]); [`Error::NonFinite`] for a bad pose;
+    /// [`Error::NotPlaced`] for a grid not placed yet;
+    /// [`Error::CoordinateOutOfRange`] for a map too far from zero;
     /// [`Error::UnrepresentableClamp`] if the cell type cannot hold the
     /// map's clamp;
     /// [`Error::PoseOffMap`] if the robot is outside the map (sensors mounted

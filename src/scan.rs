@@ -29,7 +29,10 @@ pub const RESYNC_BEAMS: usize = 64;
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ScanUpdate {
-    /// Map cells changed, summed over the beams.
+    /// Map cells given evidence (cells of the cone classified free or occupied),
+    /// summed over the beams: a cell seen by two beams counts twice, and a
+    /// cell already on the clamp bound the evidence pushes against counts
+    /// though its value does not change. Not the number of cells changed.
     pub updated: usize,
     /// Cells skipped because they were off the map, summed over the beams.
     pub off_map: usize,
@@ -53,10 +56,12 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// single updates, plus one [`sincos`] per [`RESYNC_BEAMS`] beams.
     ///
     /// # Errors
-    /// [`Error::NonFinite`] for a NaN/∞ pose, angle or range reading, or
-    /// for beam headings that leave `f32` (`sensor.theta + start`, or the
-    /// last beam's `sensor.theta + start + (n − 1) · increment`, infinite
-    /// although each term is finite), [`Error::NegativeRange`], [`Error::CellSizeMismatch`],
+    /// [`Error::Beam`] for the first beam whose reading is NaN, infinite
+    /// or negative, with its index and [`Fault`](crate::Fault)
+    /// ([`Error::cause`] gives the plain [`Error::NonFinite`] or
+    /// [`Error::NegativeRange`]); [`Error::NonFinite`] for a NaN/∞ pose or
+    /// angle, or for beam headings that leave `f32` (`sensor.theta + start`,
+    /// or the last beam's, infinite although each term is finite); [`Error::NotPlaced`], [`Error::CellSizeMismatch`],
     /// [`Error::CoordinateOutOfRange`], [`Error::UnrepresentableClamp`],
     /// [`Error::PoseOffMap`] if the sensor
     /// is outside the map. The map is unchanged on error.
@@ -93,8 +98,8 @@ impl<C: Cell> GridViewMut<'_, C> {
         }
         check_cell_size(&pattern, self)?;
         check_extent(self)?;
-        for &m in readings {
-            Reading::new(m, &pattern.meta.fov)?;
+        for (k, &m) in readings.iter().enumerate() {
+            Reading::new(m, &pattern.meta.fov).map_err(|e| Error::at_beam(k, e))?;
         }
         self.layout()
             .cell_of(sensor.x, sensor.y)
@@ -224,7 +229,10 @@ mod tests {
         let before = map.cells().to_vec();
         assert_eq!(
             map.update_scan(&p, sensor, -1.5, step, &ranges),
-            Err(Error::NonFinite)
+            Err(Error::Beam {
+                index: 90,
+                fault: crate::Fault::NonFinite
+            })
         );
         assert_eq!(map.cells(), &before[..]);
         ranges[90] = Measurement::Skip;

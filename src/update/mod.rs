@@ -75,8 +75,8 @@
 use crate::bayes::{SKIP_BOUND_CELLS, carries_evidence, max_nonnegative, mul};
 use crate::cell::{Cell, fuse_evidence_unskipped};
 use crate::classify::{Bands, FixedBands, Reading};
-use crate::grid::GridViewMut;
 use crate::grid::Layout;
+use crate::grid::{Geometry, GridViewMut};
 use crate::pattern::AsPattern;
 use crate::pattern::PatternRef;
 use crate::pattern::Table;
@@ -104,8 +104,10 @@ use target::*;
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Update {
-    /// Cells of the map that the reading changed the evidence of (free or
-    /// occupied, inside the cone).
+    /// Map cells given evidence: the cells of the cone classified free or
+    /// occupied (Eq. 2). A cell already on the clamp bound that the
+    /// evidence pushes against counts though its value does not change, so
+    /// this is not the number of cells whose value changed.
     pub updated: usize,
     /// Cells of the region the reading covers that lie off the map, counted
     /// by interval, at no cost per cell. An upper bound on the off-map cells
@@ -152,8 +154,9 @@ impl<C: Cell> GridViewMut<'_, C> {
     ///
     /// # Errors
     /// [`Error::NonFinite`] for a NaN/∞ pose or reading,
-    /// [`Error::NegativeRange`], [`Error::CellSizeMismatch`] if the pattern
-    /// was built for another cell size, [`Error::CoordinateOutOfRange`] if the
+    /// [`Error::NegativeRange`], [`Error::NotPlaced`] for a grid not placed
+    /// yet, [`Error::CellSizeMismatch`] if the pattern is empty or was built
+    /// for another cell size, [`Error::CoordinateOutOfRange`] if the
     /// map reaches farther than `MAX_COORDINATE_CELLS` from zero,
     /// [`Error::UnrepresentableClamp`] if the cell type cannot hold the
     /// map's clamp, [`Error::PoseOffMap`] if the sensor is outside the map. The map is
@@ -204,14 +207,22 @@ pub(crate) fn check_cell_size<C: Cell>(
     pattern: &PatternRef<'_>,
     grid: &GridViewMut<'_, C>,
 ) -> Result<(), Error> {
-    // An empty pattern and an unplaced grid both have cell size 0: they
-    // match each other but nothing else, and must not scan.
-    // With the clamp test of `Cell::represents` here rather than beside
-    // the extent test, the Cortex-M0 footprint firmware's rig cycle stack
-    // stays at 492 bytes (524 there).
+    // An unplaced grid and an empty pattern both have cell size 0: the
+    // grid is refused first (it is the grid that must be placed), then any
+    // pattern of another cell size, the empty one included. With the clamp
+    // test of `Cell::represents` here rather than beside the extent test,
+    // the Cortex-M0 footprint firmware's rig cycle stack stays at 492
+    // bytes (524 there).
+    let grid_cs = grid.layout().geometry.cell_size();
     let cs = pattern.meta.cell_size;
-    if !(cs == grid.layout().geometry.cell_size() && cs > 0.0) {
-        Err(Error::CellSizeMismatch)
+    if !(cs == grid_cs && cs > 0.0) {
+        if grid_cs.to_bits() == Geometry::UNPLACED.cell_size().to_bits() {
+            // The only geometry with a cell size of 0 (a placed one has at
+            // least MIN_CELL_SIZE): compared as bits, no soft-float call.
+            Err(Error::NotPlaced)
+        } else {
+            Err(Error::CellSizeMismatch)
+        }
     } else if !C::represents(&grid.layout().clamp) {
         Err(Error::UnrepresentableClamp)
     } else {
