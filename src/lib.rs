@@ -91,7 +91,7 @@
 //! | Eq. 4, 5 and the clamp | [`bayes`]: [`Clamp`] |
 //! | the grid, global placement | [`grid`], [`update`], [`pose`] |
 //! | a robot's sensors, a laser scan | [`rig`], [`scan`] |
-//! | Eq. 6 | [`merge`] |
+//! | Eq. 6 | [`merge`]; across frames and cell sizes, [`transform`] |
 //! | the team | [`exchange`], [`wire`] (bytes), [`link`] (a lossy link) |
 //! | map quality, ROS export | [`quality`], [`ros`] |
 //!
@@ -123,6 +123,7 @@ pub mod quality;
 pub mod rig;
 pub mod ros;
 pub mod scan;
+pub mod transform;
 pub mod update;
 pub mod wire;
 
@@ -142,6 +143,7 @@ pub use pattern::{
 pub use pose::Pose;
 pub use rig::{RC_TANK_MOUNTS, Rig, RigUpdate};
 pub use scan::ScanUpdate;
+pub use transform::Resampled;
 pub use update::{Outcome, Update};
 
 // The README's code blocks are doctests too, so they cannot rot; the README
