@@ -16,6 +16,8 @@
 //! - [`baseline`] and [`eval`]: a ray-casting log-odds mapper to compare
 //!   against, and the occupied-cell F1 score of a map against a published
 //!   picture;
+//! - [`align`]: the rigid transform between two robots' maps in unknown
+//!   frames (branch-and-bound correlative matching), or a typed refusal;
 //! - [`sim`]: a simulator of the paper's experiment (worlds, sonar, robots,
 //!   the five-robot team and its leader, PNG pictures).
 //!
@@ -34,6 +36,7 @@
     reason = "x.max(lo).min(hi) has no panic path and maps NaN to a bound; f32::clamp asserts lo <= hi and propagates NaN"
 )]
 
+pub mod align;
 pub mod baseline;
 pub mod bounds;
 pub mod carmen;
