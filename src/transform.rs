@@ -137,7 +137,11 @@ impl<C: Cell> GridViewMut<'_, C> {
             y_hi = y_hi.max(y);
         }
         let (tw, th) = (target.width, target.height);
-        let rows = span((y_lo - tg.origin_y()) / tcs, (y_hi - tg.origin_y()) / tcs, th);
+        let rows = span(
+            (y_lo - tg.origin_y()) / tcs,
+            (y_hi - tg.origin_y()) / tcs,
+            th,
+        );
         // A target point (x, y) in the source's cell units:
         // u = (c·(x − tx) + s·(y − ty) − sox) / scs,
         // v = (−s·(x − tx) + c·(y − ty) − soy) / scs.
@@ -170,7 +174,11 @@ impl<C: Cell> GridViewMut<'_, C> {
                     hi = hi.min(p.max(q));
                 }
             }
-            if empty || !(lo <= hi) {
+            if empty
+                || lo
+                    .partial_cmp(&hi)
+                    .is_none_or(|o| o == core::cmp::Ordering::Greater)
+            {
                 continue;
             }
             let to_col = |dx: f32| (dx + tx - tg.origin_x()) / tcs - 0.5;
@@ -243,9 +251,13 @@ mod tests {
     /// several cell sizes, origins and offsets (including the far corner).
     #[test]
     fn axis_aligned_is_merge_window_bit_for_bit() {
-        for (k, &(cs, ox, oy)) in [(0.1f32, 0.0f32, 0.0f32), (0.05, -3.2, 1.7), (0.3, 12.9, -40.1)]
-            .iter()
-            .enumerate()
+        for (k, &(cs, ox, oy)) in [
+            (0.1f32, 0.0f32, 0.0f32),
+            (0.05, -3.2, 1.7),
+            (0.3, 12.9, -40.1),
+        ]
+        .iter()
+        .enumerate()
         {
             let tg = Geometry::new(cs, ox, oy).unwrap();
             let mut small = [0.5f32; 7 * 5];
@@ -326,7 +338,9 @@ mod tests {
         assert_eq!(changed, r.fused);
         // Off the map: nothing visited, nothing changed.
         let mut map = GridViewMut::from_slice(&mut t, 100, 100, tg, Clamp::PAPER).unwrap();
-        let r = map.merge_transformed(&s, Pose::new(50.0, 0.0, 1.0)).unwrap();
+        let r = map
+            .merge_transformed(&s, Pose::new(50.0, 0.0, 1.0))
+            .unwrap();
         assert_eq!(r, Resampled::default());
     }
 

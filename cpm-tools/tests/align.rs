@@ -134,7 +134,11 @@ fn heading_error(a: f32, b: f32) -> f32 {
 /// on the world point (17, 6).
 fn frame_for(theta: f32) -> Pose {
     let (s, c) = theta.sin_cos();
-    Pose::new(17.0 - (c * 11.0 - s * 11.0), 6.0 - (s * 11.0 + c * 11.0), theta)
+    Pose::new(
+        17.0 - (c * 11.0 - s * 11.0),
+        6.0 - (s * 11.0 + c * 11.0),
+        theta,
+    )
 }
 
 #[test]
@@ -182,9 +186,25 @@ fn featureless_corridor_is_refused() {
     ];
     let inside = [0.0, 0.0, 40.0, 2.0];
     let ga = Geometry::new(0.1, -1.0, -1.0).unwrap();
-    let a = robot_map(&walls, [-1.0, -1.0, 25.0, 3.0], inside, Pose::new(-1.0, -1.0, 0.0), 0.1, 260, 40);
+    let a = robot_map(
+        &walls,
+        [-1.0, -1.0, 25.0, 3.0],
+        inside,
+        Pose::new(-1.0, -1.0, 0.0),
+        0.1,
+        260,
+        40,
+    );
     let frame = Pose::new(40.0, 3.0, std::f32::consts::PI - 0.3);
-    let b = robot_map(&walls, [15.0, -1.0, 41.0, 3.0], inside, frame, 0.1, 300, 300);
+    let b = robot_map(
+        &walls,
+        [15.0, -1.0, 41.0, 3.0],
+        inside,
+        frame,
+        0.1,
+        300,
+        300,
+    );
     let gb = Geometry::new(0.1, 0.0, 0.0).unwrap();
     let va = GridView::from_slice(&a, 260, 40, ga, Clamp::PAPER).unwrap();
     let vb = GridView::from_slice(&b, 300, 300, gb, Clamp::PAPER).unwrap();
@@ -202,7 +222,15 @@ fn maps_that_do_not_overlap_are_refused() {
     let walls = building();
     let inside = [0.0, 0.0, 24.0, 12.0];
     let ga = Geometry::new(0.1, -1.0, -1.0).unwrap();
-    let a = robot_map(&walls, [-1.0, -1.0, 10.0, 13.0], inside, Pose::new(-1.0, -1.0, 0.0), 0.1, 120, 150);
+    let a = robot_map(
+        &walls,
+        [-1.0, -1.0, 10.0, 13.0],
+        inside,
+        Pose::new(-1.0, -1.0, 0.0),
+        0.1,
+        120,
+        150,
+    );
     // B maps a different building: a room of 9 m × 7 m with two closets.
     let other: Walls = vec![
         ((0.0, 0.0), (9.0, 0.0)),
@@ -215,7 +243,15 @@ fn maps_that_do_not_overlap_are_refused() {
         ((6.0, 4.5), (7.5, 4.5)),
     ];
     let frame = Pose::new(-1.0, -1.0, 0.0);
-    let b = robot_map(&other, [-1.0, -1.0, 10.0, 8.0], [0.0, 0.0, 9.0, 7.0], frame, 0.1, 110, 90);
+    let b = robot_map(
+        &other,
+        [-1.0, -1.0, 10.0, 8.0],
+        [0.0, 0.0, 9.0, 7.0],
+        frame,
+        0.1,
+        110,
+        90,
+    );
     let gb = Geometry::new(0.1, 0.0, 0.0).unwrap();
     let va = GridView::from_slice(&a, 120, 150, ga, Clamp::PAPER).unwrap();
     let vb = GridView::from_slice(&b, 110, 90, gb, Clamp::PAPER).unwrap();

@@ -107,11 +107,11 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            coarse_cell: 0.4,
+            coarse_cell: 0.8,
             depth: 5,
             penalty: 1.0,
-            keep: 0.8,
-            candidates: 6,
+            keep: 0.85,
+            candidates: 8,
             ambiguity: 0.9,
             distinct: 1.0,
             min_overlap: 10.0,
@@ -243,7 +243,15 @@ const MIN_POINTS: usize = 20;
 
 fn pose(r: Rigid) -> Pose {
     let t = r.theta.rem_euclid(std::f32::consts::TAU);
-    Pose::new(r.x, r.y, if t > std::f32::consts::PI { t - std::f32::consts::TAU } else { t })
+    Pose::new(
+        r.x,
+        r.y,
+        if t > std::f32::consts::PI {
+            t - std::f32::consts::TAU
+        } else {
+            t
+        },
+    )
 }
 
 /// Heading difference in `[0, π]`.
@@ -297,6 +305,8 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
         }
         cells.push((0.5 * r).max(fine));
     }
+    let debug = std::env::var_os("CPM_ALIGN_DEBUG").is_some();
+    let clock = std::time::Instant::now();
     let fields: Vec<Raster> = cells
         .iter()
         .map(|&r| Raster::new(fixed, r, params.penalty))
@@ -364,16 +374,36 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
     let bytes = fields.iter().map(Raster::bytes).sum::<usize>()
         + levels.iter().map(Level::bytes).sum::<usize>()
         + 8 * headings * (cloud.len() + clouds[0].free.len());
+    if debug {
+        eprintln!(
+            "align: {:.3} s set-up, {} walls, {} free, {} headings, window {:?}, {} MB",
+            clock.elapsed().as_secs_f32(),
+            cloud.len(),
+            clouds[0].free.len(),
+            headings,
+            window,
+            bytes / 1_000_000
+        );
+    }
+    let conflict = Level::conflict(field);
     let found = Search::new(
         &levels,
         &rotated,
         &rotated_free,
-        field,
+        &conflict,
         window,
         params.keep,
         params.budget,
     )
     .run();
+    if debug {
+        eprintln!(
+            "align: {:.3} s search, {} nodes, {} leaves",
+            clock.elapsed().as_secs_f32(),
+            found.nodes,
+            found.leaves.len()
+        );
+    }
     if found.exhausted {
         return Err(Refusal::Budget { nodes: found.nodes });
     }
@@ -443,15 +473,19 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
             for (f, c) in fields.iter().zip(&clouds).skip(1) {
                 p = climb(f, c, p, f.cell / reach, centroid).0;
             }
-            let s = score_at(&fields[last], &clouds[last], p)
-                / clouds[last].walls.len().max(1) as f32;
+            let s =
+                score_at(&fields[last], &clouds[last], p) / clouds[last].walls.len().max(1) as f32;
             (p, s)
         })
         .collect();
-    let (best, best_score) = refined
-        .iter()
-        .copied()
-        .fold((first, f32::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+    if debug {
+        eprintln!("align: {:.3} s refined", clock.elapsed().as_secs_f32());
+    }
+    let (best, best_score) =
+        refined.iter().copied().fold(
+            (first, f32::NEG_INFINITY),
+            |a, b| if b.1 > a.1 { b } else { a },
+        );
     let runner = refined
         .iter()
         .filter(|(p, _)| apart(*p, best, centroid, rms) > params.distinct)

@@ -134,19 +134,13 @@ impl Raster {
         let fy = (y - self.origin.1) / self.cell;
         if fx >= 0.0 && fy >= 0.0 && fx < self.width as f32 && fy < self.height as f32 {
             let (ix, iy) = (fx as usize, fy as usize);
-            self.conflict.get(iy * self.width + ix).copied().unwrap_or(0.0)
+            self.conflict
+                .get(iy * self.width + ix)
+                .copied()
+                .unwrap_or(0.0)
         } else {
             0.0
         }
-    }
-
-    /// The conflict field at integer cell `(x, y)`; 0 off the raster.
-    #[inline]
-    pub(crate) fn conflict_cell(&self, x: i32, y: i32) -> f32 {
-        if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
-            return 0.0;
-        }
-        self.conflict[y as usize * self.width + x as usize]
     }
 
     /// The field at integer cell `(x, y)`; 0 off the raster.
@@ -164,6 +158,10 @@ impl Raster {
     }
 }
 
+/// Field values in the pyramid are integers, `SCALE` per unit: integer sums
+/// have no rounding and a one-cycle latency (a float sum's is four).
+pub(crate) const SCALE: f32 = 1000.0;
+
 /// One level of the max-pyramid: `P_h(x, y)` is the largest field value in
 /// the `2^h × 2^h` block of cells `[x, x + 2^h) × [y, y + 2^h)`, for every
 /// `x` in `[1 − 2^h, width)` (blocks that overlap the raster; any other
@@ -174,17 +172,27 @@ pub(crate) struct Level {
     low: i32,
     width: usize,
     height: usize,
-    value: Vec<f32>,
+    value: Vec<i16>,
 }
 
 impl Level {
-    /// Level 0: the field itself.
+    /// Level 0: the field itself, `SCALE` per unit.
     pub(crate) fn base(r: &Raster) -> Level {
         Level {
             low: 0,
             width: r.width,
             height: r.height,
-            value: r.value.clone(),
+            value: r.value.iter().map(|&v| scaled(v)).collect(),
+        }
+    }
+
+    /// The conflict field, `SCALE` per unit.
+    pub(crate) fn conflict(r: &Raster) -> Level {
+        Level {
+            low: 0,
+            width: r.width,
+            height: r.height,
+            value: r.conflict.iter().map(|&v| scaled(v)).collect(),
         }
     }
 
@@ -195,7 +203,7 @@ impl Level {
         let low = self.low - half;
         let width = self.width + half as usize;
         let height = self.height + half as usize;
-        let mut value = vec![0.0; width * height];
+        let mut value = vec![0i16; width * height];
         for j in 0..height {
             let y = low + j as i32;
             for i in 0..width {
@@ -216,20 +224,25 @@ impl Level {
         }
     }
 
-    /// `P_h(x, y)`; 0 for blocks wholly off the raster.
+    /// `P_h(x, y)`, `SCALE` per unit; 0 for blocks wholly off the raster.
     #[inline]
-    pub(crate) fn get(&self, x: i32, y: i32) -> f32 {
+    pub(crate) fn get(&self, x: i32, y: i32) -> i16 {
         let (i, j) = (x - self.low, y - self.low);
         if i < 0 || j < 0 || i as usize >= self.width || j as usize >= self.height {
-            return 0.0;
+            return 0;
         }
         self.value[j as usize * self.width + i as usize]
     }
 
     /// Bytes held.
     pub(crate) fn bytes(&self) -> usize {
-        4 * self.value.len()
+        2 * self.value.len()
     }
+}
+
+/// `v` in `[−1, 1]` as an integer of `SCALE` per unit.
+fn scaled(v: f32) -> i16 {
+    (v.clamp(-1.0, 1.0) * SCALE).round() as i16
 }
 
 #[cfg(test)]
@@ -270,10 +283,10 @@ mod tests {
                             m = m.max(r.cell_value(x + dx, y + dy));
                         }
                     }
-                    assert_eq!(level.get(x, y), m, "h {h} ({x}, {y})");
+                    assert_eq!(level.get(x, y), scaled(m), "h {h} ({x}, {y})");
                 }
             }
-            assert_eq!(level.get(-side, 0), 0.0);
+            assert_eq!(level.get(-side, 0), 0);
         }
     }
 }

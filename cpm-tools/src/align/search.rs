@@ -13,7 +13,8 @@ pub(crate) struct Node {
     pub(crate) tx: i32,
     pub(crate) ty: i32,
     h: u32,
-    pub(crate) score: f32,
+    /// `SCALE` per unit of field.
+    pub(crate) score: i32,
 }
 
 /// What the global search found.
@@ -40,11 +41,11 @@ pub(crate) struct Search<'a> {
     /// the leaves only (the conflict field is never positive, so 0 bounds
     /// it from above at every height).
     free: &'a [Vec<(i32, i32)>],
-    conflict: &'a Raster,
+    conflict: &'a Level,
     window: (i32, i32, i32, i32),
     keep: f32,
     budget: usize,
-    best: f32,
+    best: i32,
     nodes: usize,
     leaves: Vec<Node>,
 }
@@ -54,7 +55,7 @@ impl<'a> Search<'a> {
         levels: &'a [Level],
         rotated: &'a [Vec<(i32, i32)>],
         free: &'a [Vec<(i32, i32)>],
-        conflict: &'a Raster,
+        conflict: &'a Level,
         window: (i32, i32, i32, i32),
         keep: f32,
         budget: usize,
@@ -69,28 +70,28 @@ impl<'a> Search<'a> {
             budget,
             // Poses that score 0 or less (nothing on a wall, or more on
             // free space than on walls) are never candidates.
-            best: 0.0,
+            best: 0,
             nodes: 0,
             leaves: Vec::new(),
         }
     }
 
-    fn threshold(&self) -> f32 {
-        self.keep * self.best
+    fn threshold(&self) -> i32 {
+        (self.keep * self.best as f32) as i32
     }
 
     fn score(&mut self, angle: usize, tx: i32, ty: i32, h: u32) -> Node {
         self.nodes += 1;
         let level = &self.levels[h as usize];
-        let mut s = 0.0f32;
+        let mut s = 0i32;
         for &(x, y) in &self.rotated[angle] {
-            s += level.get(x + tx, y + ty);
+            s += i32::from(level.get(x + tx, y + ty));
         }
         // The conflicts only lower a leaf's score: a leaf already at or
         // below the threshold is pruned whatever they are.
         if h == 0 && s > self.threshold() {
             for &(x, y) in &self.free[angle] {
-                s += self.conflict.conflict_cell(x + tx, y + ty);
+                s += i32::from(self.conflict.get(x + tx, y + ty));
             }
         }
         Node {
@@ -118,7 +119,7 @@ impl<'a> Search<'a> {
                 ty += step;
             }
         }
-        roots.sort_unstable_by(|a, b| b.score.total_cmp(&a.score));
+        roots.sort_unstable_by(|a, b| b.score.cmp(&a.score));
         let mut exhausted = false;
         for root in roots {
             if root.score <= self.threshold() {
@@ -132,7 +133,7 @@ impl<'a> Search<'a> {
         }
         let t = self.threshold();
         let mut leaves: Vec<Node> = self.leaves.into_iter().filter(|n| n.score >= t).collect();
-        leaves.sort_unstable_by(|a, b| b.score.total_cmp(&a.score));
+        leaves.sort_unstable_by(|a, b| b.score.cmp(&a.score));
         Found {
             leaves,
             nodes: self.nodes,
@@ -169,7 +170,7 @@ impl<'a> Search<'a> {
             }
         }
         let children = &mut children[..n];
-        children.sort_unstable_by(|a, b| b.score.total_cmp(&a.score));
+        children.sort_unstable_by(|a, b| b.score.cmp(&a.score));
         for &c in children.iter() {
             if c.score <= self.threshold() {
                 break;
