@@ -4,7 +4,13 @@
 //! ```text
 //! cargo run --release --example team                 # the paper's setting
 //! cargo run --release --example team -- --help       # robots, seconds, seed, multipath, ...
+//! cargo run --release --example team -- --unknown-frames  # no shared frame
 //! ```
+//!
+//! With `--unknown-frames` every robot but the first maps in its own
+//! odometry frame; the leader places each robot's map from the maps alone
+//! (`cpm_tools::align`) once they overlap enough, and keeps it apart until
+//! then (`cpm_tools::sim::frames`).
 //!
 //! Prints the map quality of every robot and of the team map against the
 //! ground truth, and writes PNG pictures (ground truth, each robot's map, the
@@ -67,6 +73,14 @@ struct Args {
     /// Pixels per cell in the pictures.
     #[arg(long, default_value_t = 3)]
     scale: usize,
+    /// Robots 2 to 5 map in their own frames (their start poses, which the
+    /// leader is not told); the leader estimates each frame from the maps.
+    #[arg(long)]
+    unknown_frames: bool,
+    /// With --unknown-frames: seconds between the leader's attempts to
+    /// place the robots it has not placed yet.
+    #[arg(long, default_value_t = 10.0)]
+    align_period: f32,
 }
 
 fn main() -> ExitCode {
@@ -101,6 +115,9 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
         reference: false,
         margin: args.margin,
     };
+    if args.unknown_frames {
+        return unknown_frames(&args, config);
+    }
     let started = Instant::now();
     let mut sim = Simulation::new(config, World::paper_arena())?;
     sim.run_until(args.seconds)?;
@@ -194,6 +211,130 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     for p in &written {
         println!("  {}", p.display());
     }
+    Ok(())
+}
+
+/// The team without a shared frame, beside the team with one (same seed,
+/// same readings).
+fn unknown_frames(args: &Args, config: Config) -> Result<(), Box<dyn std::error::Error>> {
+    use cpm_tools::sim::frames::{FramedTeam, FramesConfig, Placement};
+    if !(args.align_period.is_finite() && args.align_period > 0.0) {
+        return Err("--align-period must be a positive number of seconds".into());
+    }
+    let started = Instant::now();
+    let mut known = Simulation::new(config.clone(), World::paper_arena())?;
+    known.run_until(args.seconds)?;
+    known.exchange()?;
+    let framed_config = FramesConfig {
+        robots: config.robots,
+        seed: config.seed,
+        cell_size: config.cell_size,
+        tracker_error: config.tracker_error,
+        exchange_period: config.exchange_period,
+        align_period: args.align_period,
+        margin: config.margin,
+        wander: config.wander,
+        ..FramesConfig::default()
+    };
+    let mut team = FramedTeam::new(framed_config, World::paper_arena())?;
+    team.run_until(args.seconds)?;
+    let elapsed = started.elapsed();
+    let t = Thresholds::DEFAULT;
+    let truth = known.truth();
+    println!(
+        "{} robots, {:.0} s, seed {}, robot 1's frame is the team's; robots 2-{} in their own (their start poses)\n",
+        team.members().len(),
+        team.seconds(),
+        args.seed,
+        team.members().len()
+    );
+    println!(
+        "| robot | frame (truth) | placed at | estimate | translation error | heading error | attempts | time per attempt |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (i, m) in team.members().iter().enumerate() {
+        let f = m.frame;
+        let truth_s = format!("({:.2}, {:.2}, {:.1}°)", f.x, f.y, f.theta.to_degrees());
+        let per = if m.attempts == 0 {
+            "-".to_string()
+        } else {
+            format!("{:.2} s", m.align_time.as_secs_f64() / m.attempts as f64)
+        };
+        match m.placement {
+            Placement::Reference => {
+                println!("| {} | {truth_s} | reference | - | - | - | - | - |", i + 1)
+            }
+            Placement::Candidate { at, estimate } => println!(
+                "| {} | {truth_s} | kept apart (unconfirmed candidate at {at:.0} s: ({:.2}, {:.2}, {:.1}°)) | - | - | - | {} | {per} |",
+                i + 1,
+                estimate.frame.x,
+                estimate.frame.y,
+                estimate.frame.theta.to_degrees(),
+                m.attempts
+            ),
+            Placement::Apart(r) => println!(
+                "| {} | {truth_s} | kept apart | {} | - | - | {} | {per} |",
+                i + 1,
+                r.map_or("not tried".to_string(), |r| r.to_string()),
+                m.attempts
+            ),
+            Placement::Placed { at, estimate } => {
+                let e = estimate.frame;
+                let dh = (e.theta - f.theta).rem_euclid(std::f32::consts::TAU);
+                let dh = dh.min(std::f32::consts::TAU - dh).to_degrees();
+                // The error where the robot's map is: at the arena's centre.
+                let at_centre = |p: cpm::Pose| {
+                    let (s, c) = p.theta.sin_cos();
+                    let (s0, c0) = f.theta.sin_cos();
+                    // The arena centre (6, 6) in the robot's frame.
+                    let (dx, dy) = (6.0 - f.x, 6.0 - f.y);
+                    let (u, v) = (c0 * dx + s0 * dy, -s0 * dx + c0 * dy);
+                    (c * u - s * v + p.x, s * u + c * v + p.y)
+                };
+                let (a, b) = (at_centre(e), at_centre(f));
+                println!(
+                    "| {} | {truth_s} | {at:.0} s | ({:.2}, {:.2}, {:.1}°), score {:.2}, runner-up {:.2}, agreement {:.2} | {:.3} m | {dh:.2}° | {} | {per} |",
+                    i + 1,
+                    e.x,
+                    e.y,
+                    e.theta.to_degrees(),
+                    estimate.score,
+                    estimate.runner_up,
+                    estimate.agreement,
+                    (a.0 - b.0).hypot(a.1 - b.1),
+                    m.attempts
+                );
+            }
+        }
+    }
+    println!(
+        "\nmap quality against ground truth (known: p <= {} free, p >= {} occupied):\n",
+        t.free_at, t.occupied_at
+    );
+    println!(
+        "| map | coverage | accuracy | obstacle precision | obstacle recall | Brier | log-loss (bit) | cells sent |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    row("robot 1", &assess(&known.robot_map(0)?, &truth, t)?, "");
+    row(
+        "team, shared frame",
+        &assess(&known.team_map()?, &truth, t)?,
+        "",
+    );
+    row(
+        "**team, unknown frames**",
+        &assess(&team.team_map()?, &truth, t)?,
+        "",
+    );
+    println!(
+        "\nsimulated both in {:.2} s wall time",
+        elapsed.as_secs_f64()
+    );
+    std::fs::create_dir_all(&args.out)?;
+    let img = Image::from_map(&team.team_map()?, args.scale.max(1));
+    let path = args.out.join("team-unknown-frames.png");
+    img.save_png(&path)?;
+    println!("wrote {}", path.display());
     Ok(())
 }
 

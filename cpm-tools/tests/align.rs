@@ -15,7 +15,8 @@ fn seg_dist((px, py): (f32, f32), ((ax, ay), (bx, by)): ((f32, f32), (f32, f32))
 }
 
 /// A building of rooms off a hall: an outer wall 24 m × 12 m, inner walls
-/// with doors, a few pillars, none of it symmetric.
+/// with doors, a slanted wall, a closet, a few pillars, none of it
+/// symmetric.
 fn building() -> Walls {
     let mut w: Walls = vec![
         ((0.0, 0.0), (24.0, 0.0)),
@@ -39,6 +40,11 @@ fn building() -> Walls {
         ((15.0, 9.5), (15.0, 12.0)),
         ((19.0, 7.0), (19.0, 12.0)),
         ((19.0, 7.0), (21.0, 7.0)),
+        // A slanted wall, a closet and a counter where A and B overlap.
+        ((8.0, 9.0), (10.0, 10.5)),
+        ((11.0, 0.0), (11.0, 2.0)),
+        ((11.0, 2.0), (12.2, 2.0)),
+        ((13.5, 6.2), (14.5, 6.2)),
     ];
     for &(x, y) in &[(6.5, 6.5), (11.0, 6.8), (16.0, 7.2), (22.0, 9.5)] {
         w.push(((x, y), (x + 0.4, y)));

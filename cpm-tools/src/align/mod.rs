@@ -110,12 +110,12 @@ impl Default for Params {
             coarse_cell: 0.8,
             depth: 5,
             penalty: 1.0,
-            keep: 0.85,
-            candidates: 8,
+            keep: 0.7,
+            candidates: 12,
             ambiguity: 0.9,
             distinct: 1.0,
             min_overlap: 10.0,
-            min_agreement: 0.8,
+            min_agreement: 0.95,
             budget: 4_000_000,
         }
     }
@@ -305,8 +305,6 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
         }
         cells.push((0.5 * r).max(fine));
     }
-    let debug = std::env::var_os("CPM_ALIGN_DEBUG").is_some();
-    let clock = std::time::Instant::now();
     let fields: Vec<Raster> = cells
         .iter()
         .map(|&r| Raster::new(fixed, r, params.penalty))
@@ -374,17 +372,6 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
     let bytes = fields.iter().map(Raster::bytes).sum::<usize>()
         + levels.iter().map(Level::bytes).sum::<usize>()
         + 8 * headings * (cloud.len() + clouds[0].free.len());
-    if debug {
-        eprintln!(
-            "align: {:.3} s set-up, {} walls, {} free, {} headings, window {:?}, {} MB",
-            clock.elapsed().as_secs_f32(),
-            cloud.len(),
-            clouds[0].free.len(),
-            headings,
-            window,
-            bytes / 1_000_000
-        );
-    }
     let conflict = Level::conflict(field);
     let found = Search::new(
         &levels,
@@ -396,14 +383,6 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
         params.budget,
     )
     .run();
-    if debug {
-        eprintln!(
-            "align: {:.3} s search, {} nodes, {} leaves",
-            clock.elapsed().as_secs_f32(),
-            found.nodes,
-            found.leaves.len()
-        );
-    }
     if found.exhausted {
         return Err(Refusal::Budget { nodes: found.nodes });
     }
@@ -478,9 +457,6 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
             (p, s)
         })
         .collect();
-    if debug {
-        eprintln!("align: {:.3} s refined", clock.elapsed().as_secs_f32());
-    }
     let (best, best_score) =
         refined.iter().copied().fold(
             (first, f32::NEG_INFINITY),

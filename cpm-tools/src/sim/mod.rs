@@ -12,8 +12,11 @@
 //!   overhead-camera tracker;
 //! - [`render`]: maps, ground truth and paths as PNG pictures;
 //! - [`scenario`]: the paper's experiment, a team of robots mapping a world
-//!   and exchanging maps with a team leader.
+//!   and exchanging maps with a team leader;
+//! - [`frames`]: the same team with every robot in its own frame, placed
+//!   by the leader from the maps alone.
 
+pub mod frames;
 pub mod render;
 pub mod robot;
 pub mod scenario;

@@ -1,0 +1,424 @@
+//! The paper's experiment without a shared frame: each robot maps in its own
+//! odometry frame (its start pose is its origin, heading 0), and the team
+//! leader finds where each robot's map lies before fusing it.
+//!
+//! Robot 1's frame is the team's frame (the world's, so that the team map
+//! can be scored against the ground truth); every other robot's frame is its
+//! start pose in the world, which the leader is not told. Every
+//! [`FramesConfig::exchange_period`] seconds each robot sends what changed
+//! in its map ([`cpm::exchange`], in its own frame); the leader keeps a copy
+//! of each robot's map (its slot). Every [`FramesConfig::align_period`]
+//! seconds, the leader tries to place each robot whose frame it does not
+//! know yet: [`crate::align::estimate`] of the robot's slot against the
+//! current team map. An accepted estimate is a candidate until the next
+//! attempt gives the same frame (within [`Params::distinct`]); until then,
+//! **that robot's map is kept apart**: it is in its slot, never in the team
+//! map. Once confirmed, the frame is kept, and the team map is rebuilt at every exchange as Eq. 6 of
+//! robot 1's slot and every placed robot's slot through its frame
+//! ([`GridViewMut::merge_transformed`]).
+//!
+//! The robots drive their scripted paths or wander (steering by their own
+//! maps, read in their own frames) and read the same sonar readings as
+//! [`super::scenario::Simulation`] with the same seed, so the two runs
+//! compare map for map.
+
+use std::time::{Duration, Instant};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::robot::{Drive, MapProbe, Robot, Tracker, paper_team};
+use super::sonar::SonarModel;
+use super::world::World;
+use crate::HeapGrid;
+use crate::align::{Estimate, Params, Refusal, estimate};
+use cpm::exchange::{Change, apply_changes, collect_changes};
+use cpm::{Clamp, Error, Geometry, GridView, PatternSlice, PatternSpec, Pose, RC_TANK_MOUNTS, Rig};
+
+/// How a run without a shared frame is set up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FramesConfig {
+    /// Robots, `1..=5`.
+    pub robots: usize,
+    /// Seed of every random stream (as [`super::scenario::Config::seed`]).
+    pub seed: u64,
+    /// Cell size of every map, metres.
+    pub cell_size: f32,
+    /// Whether the poses carry the paper's tracker error.
+    pub tracker_error: bool,
+    /// Seconds between map exchanges.
+    pub exchange_period: f32,
+    /// Seconds between the leader's attempts to place the robots it has not
+    /// placed yet.
+    pub align_period: f32,
+    /// Metres of map beyond the arena (robot 1's map, as the scenario's).
+    pub margin: f32,
+    /// Whether robots wander, steering by their own maps (in their own
+    /// frames), instead of driving their scripted loops.
+    pub wander: bool,
+    /// The pose estimate's settings.
+    pub align: Params,
+}
+
+/// A robot's map read at world points: what a robot that knows its pose in
+/// its own frame reads of its own map (the point moved into that frame).
+struct OwnFrame<'a> {
+    map: GridView<'a>,
+    inverse: Pose,
+}
+
+impl MapProbe for OwnFrame<'_> {
+    fn probability_at(&self, x: f32, y: f32) -> Option<f32> {
+        let p = compose(self.inverse, Pose::new(x, y, 0.0));
+        self.map.probability_at(p.x, p.y)
+    }
+}
+
+impl Default for FramesConfig {
+    fn default() -> Self {
+        FramesConfig {
+            robots: 5,
+            seed: 1,
+            cell_size: 0.1,
+            tracker_error: false,
+            exchange_period: 2.0,
+            align_period: 10.0,
+            margin: super::scenario::MARGIN,
+            wander: false,
+            // The arena is 12 m across: a 0.4 m search cell is 30 cells
+            // over it (0.8 m, the default for buildings, would be 15).
+            align: Params {
+                coarse_cell: 0.4,
+                ..Params::default()
+            },
+        }
+    }
+}
+
+/// Where the leader stands with one robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Placement {
+    /// The team's frame (robot 1).
+    Reference,
+    /// Not placed yet; the last refusal, if it was tried.
+    Apart(Option<Refusal>),
+    /// Not placed yet: one attempt gave this estimate, which the next must
+    /// confirm (a frame within [`Params::distinct`] of it) before the map
+    /// is merged. A match of look-alike places (two corners of the arena)
+    /// tends to move as the maps grow; a true one stays.
+    Candidate {
+        /// Seconds into the run.
+        at: f32,
+        /// The estimate to confirm.
+        estimate: Estimate,
+    },
+    /// Placed at this many seconds, with this estimate.
+    Placed {
+        /// Seconds into the run.
+        at: f32,
+        /// The accepted estimate.
+        estimate: Estimate,
+    },
+}
+
+/// One robot of the team in its own frame.
+#[derive(Debug)]
+pub struct FramedMember {
+    /// The simulated robot.
+    pub robot: Robot,
+    /// The pose of the robot's frame in the world (unknown to the leader).
+    pub frame: Pose,
+    map: HeapGrid,
+    sent: HeapGrid,
+    slot: HeapGrid,
+    rng: ChaCha8Rng,
+    /// Where the leader stands with this robot.
+    pub placement: Placement,
+    /// Estimates tried.
+    pub attempts: usize,
+    /// Time spent in them.
+    pub align_time: Duration,
+}
+
+/// A running team without a shared frame.
+#[derive(Debug)]
+pub struct FramedTeam {
+    config: FramesConfig,
+    world: World,
+    sonar: SonarModel,
+    tracker: Tracker,
+    spec: PatternSpec,
+    values: Vec<f32>,
+    members: Vec<FramedMember>,
+    team: HeapGrid,
+    cycle: u64,
+    packet: Vec<Change>,
+}
+
+const RATE_HZ: f32 = super::scenario::RATE_HZ;
+
+fn inverse(t: Pose) -> Pose {
+    let (s, c) = t.theta.sin_cos();
+    Pose::new(-(c * t.x + s * t.y), s * t.x - c * t.y, -t.theta)
+}
+
+fn compose(t: Pose, p: Pose) -> Pose {
+    let (s, c) = t.theta.sin_cos();
+    Pose::new(
+        c * p.x - s * p.y + t.x,
+        s * p.x + c * p.y + t.y,
+        p.theta + t.theta,
+    )
+}
+
+/// Whether two frames put the arena's centre within `distinct` metres of
+/// each other and turn it by less than 5°.
+fn same_frame(a: Pose, b: Pose, distinct: f32) -> bool {
+    let d = (a.theta - b.theta).rem_euclid(std::f32::consts::TAU);
+    let turn = d.min(std::f32::consts::TAU - d);
+    let (pa, pb) = (
+        compose(a, Pose::new(6.0, 6.0, 0.0)),
+        compose(b, Pose::new(6.0, 6.0, 0.0)),
+    );
+    (pa.x - pb.x).hypot(pa.y - pb.y) <= distinct && turn < 5.0f32.to_radians()
+}
+
+impl FramedTeam {
+    /// Set up the team in `world`: robot 1's map on the scenario's grid
+    /// (the arena and the margin), every other robot's on a grid of its own
+    /// frame covering the arena as seen from its start.
+    ///
+    /// # Errors
+    /// A core [`Error`] for a bad cell size or a map the core refuses;
+    /// [`Error::InvalidDimensions`] for a number of robots outside `1..=5`.
+    pub fn new(config: FramesConfig, world: World) -> Result<Self, Error> {
+        if !(1..=5).contains(&config.robots) {
+            return Err(Error::InvalidDimensions);
+        }
+        let sonar = SonarModel::paper();
+        let spec = PatternSpec::new(sonar.fov(), config.cell_size, 1);
+        let mut values = vec![0.0f32; spec.capacity()];
+        PatternSlice::build(&spec, &mut values)?;
+        let cs = config.cell_size;
+        let m = config.margin;
+        let cells = |extent: f32| ((extent + 2.0 * m) / cs - 1e-3).ceil() as usize;
+        let (w, h) = (cells(world.width()), cells(world.height()));
+        let world_geometry = Geometry::new(cs, -m, -m)?;
+        let corners = [
+            (-m, -m),
+            (world.width() + m, -m),
+            (-m, world.height() + m),
+            (world.width() + m, world.height() + m),
+        ];
+        let mut members = Vec::new();
+        for (i, robot) in paper_team().into_iter().take(config.robots).enumerate() {
+            let robot = if config.wander {
+                Robot::new(robot.pose(), Drive::Wander).unwrap_or(robot)
+            } else {
+                robot
+            };
+            let frame = if i == 0 {
+                Pose::new(0.0, 0.0, 0.0)
+            } else {
+                robot.pose()
+            };
+            let (geometry, gw, gh) = if i == 0 {
+                (world_geometry, w, h)
+            } else {
+                let inv = inverse(frame);
+                let pts: Vec<Pose> = corners
+                    .iter()
+                    .map(|&(x, y)| compose(inv, Pose::new(x, y, 0.0)))
+                    .collect();
+                let lo = |f: fn(&Pose) -> f32| pts.iter().map(f).fold(f32::INFINITY, f32::min);
+                let hi = |f: fn(&Pose) -> f32| pts.iter().map(f).fold(f32::NEG_INFINITY, f32::max);
+                let (x0, y0) = (lo(|p| p.x), lo(|p| p.y));
+                let (x1, y1) = (hi(|p| p.x), hi(|p| p.y));
+                (
+                    Geometry::new(cs, x0, y0)?,
+                    ((x1 - x0) / cs).ceil() as usize + 1,
+                    ((y1 - y0) / cs).ceil() as usize + 1,
+                )
+            };
+            let grid = || HeapGrid::with_clamp(gw, gh, geometry, Clamp::PAPER);
+            members.push(FramedMember {
+                robot,
+                frame,
+                map: grid()?,
+                sent: grid()?,
+                slot: grid()?,
+                rng: ChaCha8Rng::seed_from_u64(
+                    config.seed ^ 0x9e37_79b9_7f4a_7c15u64.wrapping_mul(i as u64 + 1),
+                ),
+                placement: if i == 0 {
+                    Placement::Reference
+                } else {
+                    Placement::Apart(None)
+                },
+                attempts: 0,
+                align_time: Duration::ZERO,
+            });
+        }
+        Ok(FramedTeam {
+            config,
+            world,
+            sonar,
+            tracker: if config.tracker_error {
+                Tracker::paper()
+            } else {
+                Tracker::exact()
+            },
+            spec,
+            values,
+            members,
+            team: HeapGrid::with_clamp(w, h, world_geometry, Clamp::PAPER)?,
+            cycle: 0,
+            packet: vec![
+                Change {
+                    index: 0,
+                    value: 0.5
+                };
+                256
+            ],
+        })
+    }
+
+    /// The robots.
+    pub fn members(&self) -> &[FramedMember] {
+        &self.members
+    }
+
+    /// Seconds simulated.
+    pub fn seconds(&self) -> f32 {
+        self.cycle as f32 / RATE_HZ
+    }
+
+    /// The team map, in robot 1's frame (the world's).
+    ///
+    /// # Errors
+    /// None in practice.
+    pub fn team_map(&self) -> Result<GridView<'_>, Error> {
+        self.team.view()
+    }
+
+    /// Robot `i`'s own map, in its own frame.
+    ///
+    /// # Errors
+    /// [`Error::InvalidDimensions`] if there is no robot `i`.
+    pub fn robot_map(&self, i: usize) -> Result<GridView<'_>, Error> {
+        self.members
+            .get(i)
+            .ok_or(Error::InvalidDimensions)?
+            .map
+            .view()
+    }
+
+    /// Run until `seconds`, exchanging and aligning on schedule, then a
+    /// last exchange.
+    ///
+    /// # Errors
+    /// A core error if a robot leaves its map.
+    pub fn run_until(&mut self, seconds: f32) -> Result<(), Error> {
+        let every = |p: f32| ((p * RATE_HZ).round() as u64).max(1);
+        let (ex, al) = (
+            every(self.config.exchange_period),
+            every(self.config.align_period),
+        );
+        while self.seconds() + 0.5 / RATE_HZ < seconds {
+            self.cycle_robots()?;
+            self.cycle += 1;
+            if self.cycle % ex == 0 {
+                self.exchange(self.cycle % al == 0)?;
+            }
+        }
+        self.exchange(true)
+    }
+
+    fn cycle_robots(&mut self) -> Result<(), Error> {
+        let pattern = PatternSlice::restore(&self.spec, &self.values)?;
+        let rig = Rig::rc_tank(&pattern);
+        for m in &mut self.members {
+            let truth = m.robot.pose();
+            let readings: [f32; 8] = core::array::from_fn(|s| {
+                let sensor = truth.compose(RC_TANK_MOUNTS[s]);
+                self.sonar.read(&self.world, sensor, &mut m.rng)
+            });
+            let believed = self.tracker.observe(truth, &mut m.rng);
+            // What odometry would give: the pose in the robot's own frame.
+            let own = compose(inverse(m.frame), believed);
+            let mut map = m.map.view_mut()?;
+            map.update_rig(&rig, own, &readings)?;
+            let front = readings.get(..5).unwrap_or(&[]);
+            let probe = OwnFrame {
+                map: map.view(),
+                inverse: inverse(m.frame),
+            };
+            m.robot.step(&self.world, Some(&probe), front, &mut m.rng);
+        }
+        Ok(())
+    }
+
+    /// Every robot sends its changes; with `align`, the leader tries to
+    /// place the robots not placed yet; the team map is rebuilt from the
+    /// placed slots.
+    fn exchange(&mut self, align: bool) -> Result<(), Error> {
+        for m in &mut self.members {
+            let map = m.map.view()?;
+            let mut sent = m.sent.view_mut()?;
+            let mut slot = m.slot.view_mut()?;
+            loop {
+                let n = collect_changes(&map, &mut sent, &mut self.packet)?;
+                if n == 0 {
+                    break;
+                }
+                apply_changes(&mut slot, self.packet.get(..n).unwrap_or(&[]))?;
+            }
+        }
+        if align {
+            let now = self.seconds();
+            for i in 1..self.members.len() {
+                if !matches!(
+                    self.members[i].placement,
+                    Placement::Apart(_) | Placement::Candidate { .. }
+                ) {
+                    continue;
+                }
+                let started = Instant::now();
+                let got = estimate(&self.team, &self.members[i].slot, &self.config.align);
+                let m = &mut self.members[i];
+                m.attempts += 1;
+                m.align_time += started.elapsed();
+                let distinct = self.config.align.distinct;
+                m.placement = match (got, m.placement) {
+                    (Ok(estimate), Placement::Candidate { estimate: old, .. })
+                        if same_frame(old.frame, estimate.frame, distinct) =>
+                    {
+                        Placement::Placed { at: now, estimate }
+                    }
+                    (Ok(estimate), _) => Placement::Candidate { at: now, estimate },
+                    (Err(r), _) => Placement::Apart(Some(r)),
+                };
+                if matches!(m.placement, Placement::Placed { .. }) {
+                    self.rebuild()?;
+                }
+            }
+        }
+        self.rebuild()
+    }
+
+    /// The team map: robot 1's slot, and every placed robot's slot through
+    /// its estimated frame (Eq. 6, each clamped into the team's bounds).
+    fn rebuild(&mut self) -> Result<(), Error> {
+        let mut team = self.team.view_mut()?;
+        team.clear();
+        for m in &self.members {
+            let frame = match m.placement {
+                Placement::Reference => Pose::new(0.0, 0.0, 0.0),
+                Placement::Placed { estimate, .. } => estimate.frame,
+                Placement::Apart(_) | Placement::Candidate { .. } => continue,
+            };
+            team.merge_transformed(&m.slot.view()?, frame)?;
+        }
+        Ok(())
+    }
+}
