@@ -119,7 +119,7 @@ impl<'a> Search<'a> {
                 ty += step;
             }
         }
-        roots.sort_unstable_by(|a, b| b.score.cmp(&a.score));
+        roots.sort_unstable_by_key(|n| std::cmp::Reverse(n.score));
         let mut exhausted = false;
         for root in roots {
             if root.score <= self.threshold() {
@@ -133,7 +133,7 @@ impl<'a> Search<'a> {
         }
         let t = self.threshold();
         let mut leaves: Vec<Node> = self.leaves.into_iter().filter(|n| n.score >= t).collect();
-        leaves.sort_unstable_by(|a, b| b.score.cmp(&a.score));
+        leaves.sort_unstable_by_key(|n| std::cmp::Reverse(n.score));
         Found {
             leaves,
             nodes: self.nodes,
@@ -170,7 +170,7 @@ impl<'a> Search<'a> {
             }
         }
         let children = &mut children[..n];
-        children.sort_unstable_by(|a, b| b.score.cmp(&a.score));
+        children.sort_unstable_by_key(|n| std::cmp::Reverse(n.score));
         for &c in children.iter() {
             if c.score <= self.threshold() {
                 break;

@@ -15,7 +15,7 @@
 //! **that robot's map is kept apart**: it is in its slot, never in the team
 //! map. Once confirmed, the frame is kept, and the team map is rebuilt at every exchange as Eq. 6 of
 //! robot 1's slot and every placed robot's slot through its frame
-//! ([`GridViewMut::merge_transformed`]).
+//! ([`cpm::GridViewMut::merge_transformed`]).
 //!
 //! The robots drive their scripted paths or wander (steering by their own
 //! maps, read in their own frames) and read the same sonar readings as
@@ -327,8 +327,8 @@ impl FramedTeam {
         while self.seconds() + 0.5 / RATE_HZ < seconds {
             self.cycle_robots()?;
             self.cycle += 1;
-            if self.cycle % ex == 0 {
-                self.exchange(self.cycle % al == 0)?;
+            if self.cycle.is_multiple_of(ex) {
+                self.exchange(self.cycle.is_multiple_of(al))?;
             }
         }
         self.exchange(true)
