@@ -249,7 +249,7 @@ fn unknown_frames(args: &Args, config: Config) -> Result<(), Box<dyn std::error:
         team.members().len()
     );
     println!(
-        "| robot | frame (truth) | placed at | estimate | translation error | heading error | attempts | time per attempt |"
+        "| robot | frame (truth) | placed at | estimate | start position error | heading error | attempts | time per attempt |"
     );
     println!("|---|---|---|---|---|---|---|---|");
     for (i, m) in team.members().iter().enumerate() {
@@ -282,16 +282,9 @@ fn unknown_frames(args: &Args, config: Config) -> Result<(), Box<dyn std::error:
                 let e = estimate.frame;
                 let dh = (e.theta - f.theta).rem_euclid(std::f32::consts::TAU);
                 let dh = dh.min(std::f32::consts::TAU - dh).to_degrees();
-                // The error where the robot's map is: at the arena's centre.
-                let at_centre = |p: cpm::Pose| {
-                    let (s, c) = p.theta.sin_cos();
-                    let (s0, c0) = f.theta.sin_cos();
-                    // The arena centre (6, 6) in the robot's frame.
-                    let (dx, dy) = (6.0 - f.x, 6.0 - f.y);
-                    let (u, v) = (c0 * dx + s0 * dy, -s0 * dx + c0 * dy);
-                    (c * u - s * v + p.x, s * u + c * v + p.y)
-                };
-                let (a, b) = (at_centre(e), at_centre(f));
+                // Where the estimate puts the robot's start (its frame's
+                // origin), against where it was.
+                let start_error = (e.x - f.x).hypot(e.y - f.y);
                 println!(
                     "| {} | {truth_s} | {at:.0} s | ({:.2}, {:.2}, {:.1}°), score {:.2}, runner-up {:.2}, agreement {:.2} | {:.3} m | {dh:.2}° | {} | {per} |",
                     i + 1,
@@ -301,7 +294,7 @@ fn unknown_frames(args: &Args, config: Config) -> Result<(), Box<dyn std::error:
                     estimate.score,
                     estimate.runner_up,
                     estimate.agreement,
-                    (a.0 - b.0).hypot(a.1 - b.1),
+                    start_error,
                     m.attempts
                 );
             }

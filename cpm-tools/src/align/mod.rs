@@ -13,7 +13,7 @@
 //! From Multiple Robots*, Proc. IEEE 94(7), 2006) on top:
 //!
 //! 1. **Fields.** The *fixed* map is resampled to a coarse cell (default
-//!    0.4 m) and to finer ones, halving down to the larger of the two maps'
+//!    0.8 m) and to finer ones, halving down to the larger of the two maps'
 //!    cell sizes. At each, a likelihood field: 1 on an occupied cell
 //!    (`map_server`'s classes: `p > 0.65`), `exp(−d²/2)` at `d` cells from
 //!    the nearest one (cut off beyond √5 cells), `−penalty` on known-free
@@ -71,8 +71,10 @@ use crate::mapio::Occupancy;
 use raster::{Level, Raster};
 use search::{Cloud, Rigid, Search, climb, score_at};
 
-/// The settings of [`estimate`]. [`Params::default`] is what the tests, the
-/// examples and `docs/FRAMES.md` use; none was fitted to the shared logs.
+/// The settings of [`estimate`]. [`Params::default`] is what the tests and
+/// the real-log example use (the simulator's 12 m arena takes a 0.4 m coarse
+/// cell); none was fitted to the shared logs (`docs/FRAMES.md` says how
+/// they were chosen).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
     /// Cell of the global search, metres (coarser is faster and blurrier).
