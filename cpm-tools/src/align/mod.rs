@@ -321,7 +321,12 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
             free: free.clone(),
         })
         .collect();
-    let (field, cloud) = (&fields[0], &clouds[0].walls);
+    let (Some(field), Some(coarse_cloud), Some(fine_fixed), Some(fine_cloud)) =
+        (fields.first(), clouds.first(), fields.last(), clouds.last())
+    else {
+        return Err(Refusal::BadMaps);
+    };
+    let cloud = &coarse_cloud.walls;
     if field.points.len() < MIN_POINTS {
         return Err(Refusal::NoWalls(Which::Fixed));
     }
@@ -363,17 +368,18 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
             .collect()
     };
     let rotated = turned(cloud);
-    let rotated_free = turned(&clouds[0].free);
+    let rotated_free = turned(&coarse_cloud.free);
     let q = (reach / coarse).ceil() as i32 + 1;
     let window = (-q, -q, field.width as i32 + q, field.height as i32 + q);
     let mut levels = vec![Level::base(field)];
     for _ in 0..params.depth {
-        let next = levels[levels.len() - 1].up();
-        levels.push(next);
+        if let Some(next) = levels.last().map(Level::up) {
+            levels.push(next);
+        }
     }
     let bytes = fields.iter().map(Raster::bytes).sum::<usize>()
         + levels.iter().map(Level::bytes).sum::<usize>()
-        + 8 * headings * (cloud.len() + clouds[0].free.len());
+        + 8 * headings * (cloud.len() + coarse_cloud.free.len());
     let conflict = Level::conflict(field);
     let found = Search::new(
         &levels,
@@ -446,7 +452,6 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
         [var.0.sqrt(), var.1.sqrt(), var.2.sqrt()]
     };
     // Refine each candidate down the finer fields.
-    let last = fields.len() - 1;
     let refined: Vec<(Rigid, f32)> = picked
         .iter()
         .map(|&p| {
@@ -454,8 +459,7 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
             for (f, c) in fields.iter().zip(&clouds).skip(1) {
                 p = climb(f, c, p, f.cell / reach, centroid).0;
             }
-            let s =
-                score_at(&fields[last], &clouds[last], p) / clouds[last].walls.len().max(1) as f32;
+            let s = score_at(fine_fixed, fine_cloud, p) / fine_cloud.walls.len().max(1) as f32;
             (p, s)
         })
         .collect();
@@ -485,7 +489,6 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
         });
     }
     // Acceptance at the finest field.
-    let fine_fixed = &fields[last];
     let fine_moving = Raster::new(moving, fine_fixed.cell, params.penalty);
     let (s, c) = best.theta.sin_cos();
     let forward = |(x, y): (f32, f32)| (c * x - s * y + best.x, s * x + c * y + best.y);

@@ -65,7 +65,7 @@ impl Raster {
         let origin = (g.origin_x(), g.origin_y());
         for cy in 0..height {
             for cx in 0..width {
-                let k = class[cy * width + cx];
+                let k = class.get(cy * width + cx).copied().unwrap_or(0);
                 if k == 1 {
                     free.push((
                         origin.0 + (cx as f32 + 0.5) * cell,
@@ -87,8 +87,9 @@ impl Raster {
                         if x < 0 || y < 0 || x >= width as i64 || y >= height as i64 || k == 0.0 {
                             continue;
                         }
-                        let v = &mut value[y as usize * width + x as usize];
-                        *v = v.max(k);
+                        if let Some(v) = value.get_mut(y as usize * width + x as usize) {
+                            *v = v.max(k);
+                        }
                     }
                 }
             }
@@ -204,17 +205,14 @@ impl Level {
         let width = self.width + half as usize;
         let height = self.height + half as usize;
         let mut value = vec![0i16; width * height];
-        for j in 0..height {
-            let y = low + j as i32;
-            for i in 0..width {
-                let x = low + i as i32;
-                let m = self
-                    .get(x, y)
-                    .max(self.get(x + half, y))
-                    .max(self.get(x, y + half))
-                    .max(self.get(x + half, y + half));
-                value[j * width + i] = m;
-            }
+        for (k, v) in value.iter_mut().enumerate() {
+            let x = low + (k % width) as i32;
+            let y = low + (k / width) as i32;
+            *v = self
+                .get(x, y)
+                .max(self.get(x + half, y))
+                .max(self.get(x, y + half))
+                .max(self.get(x + half, y + half));
         }
         Level {
             low,
@@ -231,7 +229,10 @@ impl Level {
         if i < 0 || j < 0 || i as usize >= self.width || j as usize >= self.height {
             return 0;
         }
-        self.value[j as usize * self.width + i as usize]
+        self.value
+            .get(j as usize * self.width + i as usize)
+            .copied()
+            .unwrap_or(0)
     }
 
     /// Bytes held.
@@ -258,7 +259,13 @@ mod tests {
         cells[0] = 0.5;
         let map = GridView::from_slice(&cells, 20, 10, g, Clamp::PAPER).unwrap();
         let r = Raster::new(&map, 0.1, 0.5);
-        assert_eq!(r.points, vec![(1.05, 0.55)]);
+        assert_eq!(r.points.len(), 1);
+        let (x, y) = r.points[0];
+        assert!(
+            (x - 1.05).abs() < 1e-6 && (y - 0.55).abs() < 1e-6,
+            "{x} {y}"
+        );
+        assert_eq!(r.free.len(), 20 * 10 - 2);
         assert_eq!(r.cell_value(10, 5), 1.0);
         assert!((r.cell_value(11, 5) - 0.606_530_7).abs() < 1e-6);
         assert!((r.cell_value(12, 6) - 0.082_085).abs() < 1e-6);

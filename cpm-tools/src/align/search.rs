@@ -82,15 +82,20 @@ impl<'a> Search<'a> {
 
     fn score(&mut self, angle: usize, tx: i32, ty: i32, h: u32) -> Node {
         self.nodes += 1;
-        let level = &self.levels[h as usize];
         let mut s = 0i32;
-        for &(x, y) in &self.rotated[angle] {
-            s += i32::from(level.get(x + tx, y + ty));
+        if let (Some(level), Some(points)) = (self.levels.get(h as usize), self.rotated.get(angle))
+        {
+            for &(x, y) in points {
+                s += i32::from(level.get(x + tx, y + ty));
+            }
         }
         // The conflicts only lower a leaf's score: a leaf already at or
         // below the threshold is pruned whatever they are.
-        if h == 0 && s > self.threshold() {
-            for &(x, y) in &self.free[angle] {
+        if h == 0
+            && s > self.threshold()
+            && let Some(points) = self.free.get(angle)
+        {
+            for &(x, y) in points {
                 s += i32::from(self.conflict.get(x + tx, y + ty));
             }
         }
@@ -165,11 +170,14 @@ impl<'a> Search<'a> {
         for (dx, dy) in [(0, 0), (half, 0), (0, half), (half, half)] {
             let (tx, ty) = (node.tx + dx, node.ty + dy);
             if tx < x1 && ty < y1 {
-                children[n] = self.score(node.angle, tx, ty, h);
-                n += 1;
+                let child = self.score(node.angle, tx, ty, h);
+                if let Some(slot) = children.get_mut(n) {
+                    *slot = child;
+                    n += 1;
+                }
             }
         }
-        let children = &mut children[..n];
+        let children = children.get_mut(..n).unwrap_or_default();
         children.sort_unstable_by_key(|n| std::cmp::Reverse(n.score));
         for &c in children.iter() {
             if c.score <= self.threshold() {
