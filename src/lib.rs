@@ -124,9 +124,9 @@ pub mod quality;
 pub mod rig;
 pub mod ros;
 pub mod scan;
-pub mod transform;
 #[cfg(feature = "serde")]
 mod serialize;
+pub mod transform;
 pub mod update;
 pub mod wire;
 

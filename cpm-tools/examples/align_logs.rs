@@ -88,6 +88,9 @@ fn moved(sweeps: &[Sweep], t: Pose) -> Vec<Sweep> {
     sweeps
         .iter()
         .map(|s| Sweep {
+            line: s.line,
+            timestamp: s.timestamp,
+            pose: compose(inv, s.pose),
             beams: s.beams.iter().map(|b| compose(inv, *b)).collect(),
             readings: s.readings.clone(),
             fan: s.fan.map(|(p, a, i)| (compose(inv, p), a, i)),
@@ -214,8 +217,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (k, name) in LOGS.iter().enumerate() {
         let log = args.data.join(format!("{name}-corrected.log.gz"));
         let picture = args.data.join(format!("{name}-corrected.png"));
-        let sweeps: Vec<Sweep> =
-            Sweeps::open(&log, LogKind::Carmen, &Options::default())?.collect::<Result<_, _>>()?;
+        let sweeps: Vec<Sweep> = Sweeps::open(&log, LogKind::Carmen, &Options::default(), false)?
+            .collect::<Result<_, _>>()?;
         let half = sweeps.len() / 2;
         let (first, second) = sweeps.split_at(half);
         // The whole log in one frame: the reference of the team map.
