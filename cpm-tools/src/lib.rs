@@ -6,6 +6,10 @@
 //! - [`carmen`]: a streaming reader of CARMEN laser logs (`FLASER`,
 //!   `ROBOTLASER1`, `PARAM`), `.gz` opened transparently;
 //! - [`sonarlog`]: a small text format for sonar rigs, reader and writer;
+//! - [`rosbag`]: a streaming reader of ROS 2 bags (rosbag2 MCAP):
+//!   `LaserScan` and `Range` with poses from TF or odometry;
+//! - [`mcap_out`]: a map's growth written as an MCAP file ROS 2 tools and
+//!   Foxglove open (`OccupancyGrid`, `OccupancyGridUpdate`, `foxglove.Grid`);
 //! - [`mapio`]: maps as PNG pictures and as ROS `map_server` PGM + YAML
 //!   pairs, written and read back;
 //! - [`HeapGrid`]: a `cpm` map of run-time size on the heap, and
@@ -41,7 +45,9 @@ pub mod eval;
 mod heap;
 mod lines;
 pub mod mapio;
+pub mod mcap_out;
 pub mod replay;
+pub mod rosbag;
 pub mod sim;
 pub mod sonarlog;
 

@@ -95,6 +95,8 @@ pub enum ReadError {
     Io(io::Error),
     /// A bad line, under [`Policy::Stop`].
     Line(LineError),
+    /// A ROS 2 bag could not be read ([`crate::rosbag`]).
+    Bag(crate::rosbag::BagError),
 }
 
 impl fmt::Display for ReadError {
@@ -102,6 +104,7 @@ impl fmt::Display for ReadError {
         match self {
             ReadError::Io(e) => write!(f, "read error: {e}"),
             ReadError::Line(e) => e.fmt(f),
+            ReadError::Bag(e) => e.fmt(f),
         }
     }
 }
@@ -111,6 +114,7 @@ impl std::error::Error for ReadError {
         match self {
             ReadError::Io(e) => Some(e),
             ReadError::Line(e) => Some(e),
+            ReadError::Bag(e) => Some(e),
         }
     }
 }

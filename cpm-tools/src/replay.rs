@@ -35,8 +35,13 @@
 //! cells) and marked in a bitmap of one bit per cell. The tracking is timed
 //! apart ([`Report::track_seconds`]).
 //!
-//! The log's kind is told by its content: a sonar log's first line is
-//! `CPMSONAR` ([`crate::sonarlog`]), anything else is read as CARMEN.
+//! The log's kind is told by its content: a file that starts with the MCAP
+//! magic (or a folder of `.mcap` files) is a ROS 2 bag ([`crate::rosbag`]),
+//! a sonar log's first line is `CPMSONAR` ([`crate::sonarlog`]), anything
+//! else is read as CARMEN. Every pose's heading is reduced to `[−π, π]`
+//! before mapping ([`crate::rosbag::frames::reduce_heading`]), so the map
+//! does not depend on which multiple of 2π a log wrote (a bag's quaternions
+//! cannot carry it).
 //!
 //! # Measured on the shared logs
 //!
@@ -71,7 +76,7 @@ use cpm::{
 use crate::baseline::RayMap;
 use crate::lines::open_maybe_gz;
 use crate::mapio::{Class, Occupancy};
-use crate::{Bounds, BoundsError, HeapGrid, Policy, ReadError, carmen, sonarlog};
+use crate::{Bounds, BoundsError, HeapGrid, Policy, ReadError, carmen, rosbag, sonarlog};
 
 /// How a log is mapped: the sensor model and the map's bounds.
 ///
@@ -191,7 +196,7 @@ impl Default for Settings {
 }
 
 /// Replay settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     /// The sensor model and the map.
     pub settings: Settings,
@@ -205,6 +210,8 @@ pub struct Options {
     pub margin: f32,
     /// CARMEN reader settings.
     pub carmen: carmen::Options,
+    /// ROS 2 bag reader settings.
+    pub rosbag: rosbag::Options,
     /// Also build the [`crate::baseline`] ray-casting map.
     pub baseline: bool,
     /// The baseline's log-odds increments `(free, occupied)`: the
@@ -223,6 +230,7 @@ impl Default for Options {
             policy: Policy::Skip,
             margin: 1.0,
             carmen: carmen::Options::default(),
+            rosbag: rosbag::Options::default(),
             baseline: false,
             baseline_log_odds: (crate::baseline::L_FREE, crate::baseline::L_OCC),
         }
@@ -236,6 +244,8 @@ pub enum LogKind {
     Carmen,
     /// A [`crate::sonarlog`] log.
     Sonar,
+    /// A ROS 2 bag ([`crate::rosbag`]).
+    Bag,
 }
 
 /// Entries of the largest pattern [`run`] accepts (a larger one is
@@ -477,6 +487,8 @@ pub struct Sweep {
     pub aperture: f32,
     /// The log's maximum reading for this scan, metres.
     pub max_reading: f32,
+    /// The scan's time stamp, seconds (as the log gives it).
+    pub stamp: f64,
 }
 
 /// Tell a log's kind from its first non-blank, non-comment line.
@@ -484,6 +496,9 @@ pub struct Sweep {
 /// # Errors
 /// [`ReadError::Io`].
 pub fn detect(path: &Path) -> Result<LogKind, ReadError> {
+    if rosbag::is_bag(path) {
+        return Ok(LogKind::Bag);
+    }
     let mut r = open_maybe_gz(path)?;
     let mut line = Vec::new();
     loop {
@@ -512,6 +527,7 @@ pub struct Sweeps {
 enum SweepsInner {
     Carmen(carmen::Reader<Box<dyn BufRead + Send>>),
     Sonar(sonarlog::Reader<Box<dyn BufRead + Send>>),
+    Bag(Box<rosbag::Reader>),
 }
 
 impl fmt::Debug for Sweeps {
@@ -534,6 +550,10 @@ impl Sweeps {
                 LogKind::Sonar => {
                     SweepsInner::Sonar(sonarlog::Reader::open(path)?.policy(options.policy))
                 }
+                LogKind::Bag => SweepsInner::Bag(Box::new(
+                    rosbag::Reader::open(path, options.rosbag.clone(), options.policy)
+                        .map_err(ReadError::Bag)?,
+                )),
             },
         })
     }
@@ -543,6 +563,7 @@ impl Sweeps {
         match &self.inner {
             SweepsInner::Carmen(r) => r.skipped(),
             SweepsInner::Sonar(r) => r.skipped(),
+            SweepsInner::Bag(r) => r.skipped(),
         }
     }
 }
@@ -552,14 +573,18 @@ impl Iterator for Sweeps {
 
     fn next(&mut self) -> Option<Self::Item> {
         Some(match &mut self.inner {
-            SweepsInner::Carmen(r) => r.next()?.map(|s| Sweep {
-                beams: (0..s.ranges.len())
-                    .map(|i| Pose::new(s.pose.x, s.pose.y, s.pose.theta + s.beam_angle(i)))
-                    .collect(),
-                readings: (0..s.ranges.len()).map(|i| s.measurement(i)).collect(),
-                fan: Some((s.pose, s.start_angle, s.angle_increment)),
-                aperture: s.angle_increment.abs(),
-                max_reading: s.max_reading,
+            SweepsInner::Carmen(r) => r.next()?.map(|mut s| {
+                s.pose.theta = reduced(s.pose.theta);
+                Sweep {
+                    beams: (0..s.ranges.len())
+                        .map(|i| Pose::new(s.pose.x, s.pose.y, s.pose.theta + s.beam_angle(i)))
+                        .collect(),
+                    readings: (0..s.ranges.len()).map(|i| s.measurement(i)).collect(),
+                    fan: Some((s.pose, s.start_angle, s.angle_increment)),
+                    aperture: s.angle_increment.abs(),
+                    max_reading: s.max_reading,
+                    stamp: s.timestamp,
+                }
             }),
             SweepsInner::Sonar(r) => {
                 let rig = r.rig().clone();
@@ -579,10 +604,17 @@ impl Iterator for Sweeps {
                     fan: None,
                     aperture: rig.angle,
                     max_reading: rig.max_range,
+                    stamp: f.timestamp,
                 })
             }
+            SweepsInner::Bag(r) => r.next()?.map_err(ReadError::Bag),
         })
     }
+}
+
+/// A heading in `[−π, π]` (unchanged if already there).
+fn reduced(theta: f32) -> f32 {
+    rosbag::frames::reduce_heading(f64::from(theta)) as f32
 }
 
 /// How far a beam's update reaches (for the map's bounds), metres.
@@ -635,6 +667,21 @@ pub fn run_with_cells<C: Cell>(
     path: &Path,
     options: &Options,
     progress: &mut dyn FnMut(usize, usize),
+) -> Result<Report<C>, ReplayError> {
+    run_observed(path, options, progress, &mut |_, _| {})
+}
+
+/// [`run_with_cells`], calling `observe(sweep, map)` after each scan of the
+/// mapping pass with the scan and the map as it now is (to record the
+/// map's growth, [`crate::mcap_out`]).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_observed<C: Cell>(
+    path: &Path,
+    options: &Options,
+    progress: &mut dyn FnMut(usize, usize),
+    observe: &mut dyn FnMut(&Sweep, &cpm::GridView<'_, C>),
 ) -> Result<Report<C>, ReplayError> {
     let started = Instant::now();
     let settings = options.settings;
@@ -791,6 +838,7 @@ pub fn run_with_cells<C: Cell>(
                 t_track += t.elapsed();
             }
             r.scans += 1;
+            observe(&sweep, &view.view());
             progress(r.scans, total);
         }
     }

@@ -1,5 +1,6 @@
-//! `cpm-replay`: map a CARMEN or sonar log with `cpm` and write the map as
-//! PNG and as a ROS `map_server` PGM + YAML pair.
+//! `cpm-replay`: map a CARMEN log, a sonar log or a ROS 2 bag (rosbag2
+//! MCAP) with `cpm` and write the map as PNG and as a ROS `map_server` PGM +
+//! YAML pair, and with `--mcap-out` its growth as an MCAP file.
 
 #![forbid(unsafe_code)]
 
@@ -11,6 +12,8 @@ use clap::{Parser, ValueEnum};
 use cpm::{Clamp, NoEcho};
 use cpm_tools::carmen::{BadBeams, FlaserAngles};
 use cpm_tools::replay::{self, Options, Settings, WallsKept};
+use cpm_tools::mcap_out::{Rates, Recorder};
+use cpm_tools::rosbag::{self, PoseSource};
 use cpm_tools::{Policy, eval, mapio};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -52,8 +55,9 @@ enum AnglesArg {
     Edge,
 }
 
-/// Replay a CARMEN laser log or a cpm sonar log (told apart by content,
-/// .gz read transparently) into a cpm occupancy map.
+/// Replay a CARMEN laser log, a cpm sonar log or a ROS 2 bag (an .mcap
+/// file or a rosbag2 folder; told apart by content, .gz read
+/// transparently) into a cpm occupancy map.
 ///
 /// The sensor model defaults to the setting recommended for a 2-D laser
 /// (no return ignored, free floor 0.48, occupied floor 0.36, paper
@@ -128,6 +132,45 @@ struct Args {
     /// Output directory.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Also write the map's growth as an MCAP file: nav_msgs/OccupancyGrid
+    /// on /map, map_msgs/OccupancyGridUpdate on /map_updates,
+    /// foxglove.Grid on /map_grid.
+    #[arg(long)]
+    mcap_out: Option<PathBuf>,
+    /// Whole maps per second of log time in --mcap-out (0: after every
+    /// scan).
+    #[arg(long, default_value_t = 1.0)]
+    map_rate: f64,
+    /// Updates per second of log time in --mcap-out between whole maps (0:
+    /// after every scan).
+    #[arg(long, default_value_t = 10.0)]
+    update_rate: f64,
+    /// Bags: the LaserScan or Range topic to map [default: the first
+    /// LaserScan topic, else every Range topic].
+    #[arg(long)]
+    scan_topic: Option<String>,
+    /// Bags: where poses come from (auto: TF if the bag has /tf, else
+    /// odometry).
+    #[arg(long, value_enum, default_value_t = PosesArg::Auto)]
+    poses: PosesArg,
+    /// Bags: the frame the map is in [default: the top of each scan's
+    /// frame chain].
+    #[arg(long)]
+    fixed_frame: Option<String>,
+    /// Bags: longest gap between two pose samples interpolated across,
+    /// seconds.
+    #[arg(long, default_value_t = 1.0)]
+    max_pose_gap: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum PosesArg {
+    /// TF if the bag has a moving TF topic, else odometry.
+    Auto,
+    /// The TF tree (/tf, /tf_static).
+    Tf,
+    /// nav_msgs/Odometry, with /tf_static for the sensor's mount.
+    Odom,
 }
 
 impl Args {
@@ -180,6 +223,16 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
                 BadBeams::Skip
             },
         },
+        rosbag: rosbag::Options {
+            scan_topic: args.scan_topic.clone(),
+            poses: match args.poses {
+                PosesArg::Auto => PoseSource::Auto,
+                PosesArg::Tf => PoseSource::Tf,
+                PosesArg::Odom => PoseSource::Odometry,
+            },
+            fixed_frame: args.fixed_frame.clone(),
+            max_pose_gap: args.max_pose_gap,
+        },
         baseline: args.baseline,
         ..Options::default()
     };
@@ -191,10 +244,29 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} scans {elapsed_precise} eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let report = replay::run(&args.log, &options, &mut |done, total| {
+    let mut progress = |done: usize, total: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
-    })?;
+    };
+    let (report, recorded) = match &args.mcap_out {
+        None => (replay::run(&args.log, &options, &mut progress)?, None),
+        Some(path) => {
+            let rates = Rates::from_hz(args.map_rate, args.update_rate);
+            let mut recorder = Recorder::create(path, rates)?;
+            let (mut failed, mut last) = (None, 0.0f64);
+            let report = replay::run_observed(&args.log, &options, &mut progress, &mut |s, map| {
+                last = last.max(s.stamp);
+                if failed.is_none() {
+                    failed = recorder.observe(s.stamp, map).err();
+                }
+            })?;
+            if let Some(e) = failed {
+                return Err(e.into());
+            }
+            let written = recorder.finish(last, &report.map.view()?)?;
+            (report, Some((path, written)))
+        }
+    };
     bar.finish_and_clear();
 
     std::fs::create_dir_all(&args.out)?;
@@ -250,6 +322,14 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     walls("cpm", report.walls);
     if let Some(w) = report.baseline_walls {
         walls("baseline", w);
+    }
+    if let Some((path, w)) = recorded {
+        println!(
+            "wrote: {} ({} maps on /map and /map_grid, {} updates on /map_updates)",
+            path.display(),
+            w.maps,
+            w.updates
+        );
     }
     println!("wrote: {}", png.display());
     println!("wrote: {}", pgm.display());
