@@ -4,6 +4,7 @@
 //! ```text
 //! cargo run --release --example team                 # the paper's setting
 //! cargo run --release --example team -- --help       # robots, seconds, seed, multipath, ...
+//! cargo run --release --example team -- --mcap-out team.mcap   # the team map's growth, for Foxglove
 //! ```
 //!
 //! Prints the map quality of every robot and of the team map against the
@@ -67,6 +68,18 @@ struct Args {
     /// Pixels per cell in the pictures.
     #[arg(long, default_value_t = 3)]
     scale: usize,
+    /// Also write the leader's team map as it grows, as an MCAP file
+    /// (nav_msgs/OccupancyGrid on /map, map_msgs/OccupancyGridUpdate on
+    /// /map_updates, foxglove.Grid on /map_grid; simulated time).
+    #[arg(long)]
+    mcap_out: Option<PathBuf>,
+    /// Whole team maps per simulated second in --mcap-out.
+    #[arg(long, default_value_t = 0.5)]
+    map_rate: f64,
+    /// Updates per simulated second in --mcap-out between whole maps (the
+    /// team map changes at each exchange).
+    #[arg(long, default_value_t = 5.0)]
+    update_rate: f64,
 }
 
 fn main() -> ExitCode {
@@ -103,7 +116,29 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     };
     let started = Instant::now();
     let mut sim = Simulation::new(config, World::paper_arena())?;
-    sim.run_until(args.seconds)?;
+    match &args.mcap_out {
+        None => sim.run_until(args.seconds)?,
+        Some(path) => {
+            // The same cycles as one run_until, with the team map recorded
+            // after every 0.2 s of simulated time.
+            let rates = cpm_tools::mcap_out::Rates::from_hz(args.map_rate, args.update_rate);
+            let mut recorder = cpm_tools::mcap_out::Recorder::create(path, rates)?;
+            let mut t = 0.0f32;
+            while t < args.seconds {
+                t = (t + 0.2).min(args.seconds);
+                sim.run_until(t)?;
+                recorder.observe(f64::from(sim.seconds()), &sim.team_map()?)?;
+            }
+            sim.exchange()?;
+            let w = recorder.finish(f64::from(sim.seconds()), &sim.team_map()?)?;
+            println!(
+                "wrote: {} ({} team maps, {} updates)",
+                path.display(),
+                w.maps,
+                w.updates
+            );
+        }
+    }
     // A last exchange, so that the team map holds every reading.
     sim.exchange()?;
     let elapsed = started.elapsed();

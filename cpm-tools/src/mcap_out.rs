@@ -340,7 +340,8 @@ impl<W: Write + Seek, C: Cell> Recorder<W, C> {
     pub fn observe(&mut self, seconds: f64, map: &cpm::GridView<'_, C>) -> Result<(), RecordError> {
         let t = nanos(seconds).max(self.last);
         self.last = t;
-        let due = |last: Option<u64>, period: u64| last.is_none_or(|l| t >= l.saturating_add(period));
+        let due =
+            |last: Option<u64>, period: u64| last.is_none_or(|l| t >= l.saturating_add(period));
         if self.sent.is_none() || due(self.last_map, self.rates.map_period) {
             return self.whole(t, map);
         }
@@ -356,7 +357,11 @@ impl<W: Write + Seek, C: Cell> Recorder<W, C> {
     ///
     /// # Errors
     /// [`RecordError`] if writing fails.
-    pub fn finish(mut self, seconds: f64, map: &cpm::GridView<'_, C>) -> Result<Written, RecordError> {
+    pub fn finish(
+        mut self,
+        seconds: f64,
+        map: &cpm::GridView<'_, C>,
+    ) -> Result<Written, RecordError> {
         let t = nanos(seconds).max(self.last);
         if self.dirty || self.sent.is_none() {
             self.whole(t, map)?;
@@ -387,7 +392,10 @@ impl<W: Write + Seek, C: Cell> Recorder<W, C> {
     }
 
     /// The map's OccupancyGrid data into `self.data`.
-    fn percent(&mut self, map: &cpm::GridView<'_, C>) -> Result<cpm::ros::MapMetaData, RecordError> {
+    fn percent(
+        &mut self,
+        map: &cpm::GridView<'_, C>,
+    ) -> Result<cpm::ros::MapMetaData, RecordError> {
         self.data.resize(map.cells().len(), 0);
         let (info, _) = cpm::ros::occupancy_grid(map, &mut self.data)?;
         Ok(info)
@@ -400,7 +408,8 @@ impl<W: Write + Seek, C: Cell> Recorder<W, C> {
         let sent = match &mut self.sent {
             Some(s) => s,
             None => {
-                let fresh = HeapGrid::with_clamp(map.width(), map.height(), map.geometry(), map.clamp())?;
+                let fresh =
+                    HeapGrid::with_clamp(map.width(), map.height(), map.geometry(), map.clamp())?;
                 self.sent.insert(fresh)
             }
         };
@@ -473,8 +482,12 @@ impl<W: Write + Seek, C: Cell> Recorder<W, C> {
         for y in y0..=y1 {
             data.extend_from_slice(self.data.get(y * w + x0..=y * w + x1).unwrap_or(&[]));
         }
-        let int = |v: usize| i32::try_from(v).map_err(|_| RecordError::Map(cpm::Error::InvalidDimensions));
-        let uint = |v: usize| u32::try_from(v).map_err(|_| RecordError::Map(cpm::Error::InvalidDimensions));
+        let int = |v: usize| {
+            i32::try_from(v).map_err(|_| RecordError::Map(cpm::Error::InvalidDimensions))
+        };
+        let uint = |v: usize| {
+            u32::try_from(v).map_err(|_| RecordError::Map(cpm::Error::InvalidDimensions))
+        };
         let msg = OccupancyGridUpdate {
             header: self.header(t),
             x: int(x0)?,
@@ -483,7 +496,8 @@ impl<W: Write + Seek, C: Cell> Recorder<W, C> {
             height: uint(y1 - y0 + 1)?,
             data,
         };
-        let bytes = msgs::encode(msgs::names::OCCUPANCY_GRID_UPDATE, &msg).map_err(RecordError::Encode)?;
+        let bytes =
+            msgs::encode(msgs::names::OCCUPANCY_GRID_UPDATE, &msg).map_err(RecordError::Encode)?;
         self.write(1, t, &bytes)?;
         self.written.updates += 1;
         self.last_update = Some(t);
@@ -501,7 +515,11 @@ fn nanos(seconds: f64) -> u64 {
 }
 
 /// The `foxglove.Grid` JSON of `map`.
-fn foxglove_grid<C: Cell>(header: &Header, info: &cpm::ros::MapMetaData, map: &cpm::GridView<'_, C>) -> String {
+fn foxglove_grid<C: Cell>(
+    header: &Header,
+    info: &cpm::ros::MapMetaData,
+    map: &cpm::GridView<'_, C>,
+) -> String {
     let mut bytes = Vec::with_capacity(4 * map.cells().len());
     for (_, _, p) in map.iter() {
         bytes.extend_from_slice(&p.to_le_bytes());

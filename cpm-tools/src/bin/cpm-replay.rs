@@ -11,8 +11,8 @@ use std::process::ExitCode;
 use clap::{Parser, ValueEnum};
 use cpm::{Clamp, NoEcho};
 use cpm_tools::carmen::{BadBeams, FlaserAngles};
-use cpm_tools::replay::{self, Options, Settings, WallsKept};
 use cpm_tools::mcap_out::{Rates, Recorder};
+use cpm_tools::replay::{self, Options, Settings, WallsKept};
 use cpm_tools::rosbag::{self, PoseSource};
 use cpm_tools::{Policy, eval, mapio};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -254,12 +254,13 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
             let rates = Rates::from_hz(args.map_rate, args.update_rate);
             let mut recorder = Recorder::create(path, rates)?;
             let (mut failed, mut last) = (None, 0.0f64);
-            let report = replay::run_observed(&args.log, &options, &mut progress, &mut |s, map| {
-                last = last.max(s.stamp);
-                if failed.is_none() {
-                    failed = recorder.observe(s.stamp, map).err();
-                }
-            })?;
+            let report =
+                replay::run_observed(&args.log, &options, &mut progress, &mut |s, map| {
+                    last = last.max(s.stamp);
+                    if failed.is_none() {
+                        failed = recorder.observe(s.stamp, map).err();
+                    }
+                })?;
             if let Some(e) = failed {
                 return Err(e.into());
             }

@@ -235,26 +235,31 @@ impl Buffer {
     }
 
     /// The pose of `frame` in `fixed` (or in the top of its chain) at `t`
-    /// nanoseconds.
-    pub fn lookup(&self, frame: &str, fixed: Option<&str>, t: i64) -> Lookup {
+    /// nanoseconds. With `moving`, a chain to the top that has no moving
+    /// link is not taken (its moving link has not come yet): `Wait`.
+    pub fn lookup(&self, frame: &str, fixed: Option<&str>, t: i64, moving: bool) -> Lookup {
         let mut at = frame_name(frame);
         let fixed = fixed.map(frame_name);
         // Built from the fixed frame down: pose = link_k ∘ … ∘ link_1.
         let mut chain = Vec::new();
+        let mut moved = false;
         for _ in 0..MAX_DEPTH {
             if Some(at) == fixed {
                 return Lookup::Found(compose(&chain));
             }
             let Some((parent, link)) = self.links.get(at) else {
                 return match fixed {
-                    None => Lookup::Found(compose(&chain)),
-                    Some(_) => Lookup::Wait(NoPose::NotConnected(frame.to_string())),
+                    None if moved || !moving => Lookup::Found(compose(&chain)),
+                    _ => Lookup::Wait(NoPose::NotConnected(frame.to_string())),
                 };
             };
             match link {
                 Link::Static(p) => chain.push(*p),
                 Link::Moving(samples) => match sample_at(samples, t, self.max_gap) {
-                    Ok(p) => chain.push(p),
+                    Ok(p) => {
+                        moved = true;
+                        chain.push(p);
+                    }
                     Err(Some(why)) => return Lookup::Never(why.named(at)),
                     Err(None) => {
                         return Lookup::Wait(NoPose::AfterLastSample(at.to_string()));
@@ -293,7 +298,11 @@ impl Miss {
 }
 
 /// The link's pose at `t`: `Err(None)` if all samples precede `t`.
-fn sample_at(samples: &VecDeque<(i64, Planar)>, t: i64, max_gap: i64) -> Result<Planar, Option<Miss>> {
+fn sample_at(
+    samples: &VecDeque<(i64, Planar)>,
+    t: i64,
+    max_gap: i64,
+) -> Result<Planar, Option<Miss>> {
     let i = match samples.binary_search_by_key(&t, |s| s.0) {
         Ok(i) => return samples.get(i).map(|s| s.1).ok_or(None),
         Err(i) => i,
@@ -328,28 +337,45 @@ mod tests {
 
     #[test]
     fn chain_map_odom_base_laser() {
-        let mut b = Buffer::new(S);
+        let mut b = Buffer::new(2 * S);
         b.set_static("map", "odom", p(10.0, 0.0, PI / 2.0));
         b.set_static("/base_link", "laser", p(0.5, 0.0, 0.0));
         b.add("odom", "base_link", 0, p(0.0, 0.0, 0.0));
         b.add("odom", "base_link", 2 * S, p(2.0, 0.0, 0.0));
         // At 1 s the base is at (1, 0) in odom, the laser at (1.5, 0); odom
         // is turned a quarter in map: (10, 1.5).
-        let Lookup::Found(q) = b.lookup("laser", None, S) else {
-            panic!()
+        let found = b.lookup("laser", None, S, true);
+        let Lookup::Found(q) = found else {
+            panic!("{found:?}")
         };
         assert!((q.x - 10.0).abs() < 1e-12 && (q.y - 1.5).abs() < 1e-12);
         assert!((q.yaw - PI / 2.0).abs() < 1e-12);
         // Stopping at odom.
-        let Lookup::Found(q) = b.lookup("laser", Some("odom"), S) else {
+        let Lookup::Found(q) = b.lookup("laser", Some("odom"), S, true) else {
             panic!()
         };
         assert!((q.x - 1.5).abs() < 1e-12 && q.y.abs() < 1e-12);
         // Not yet known, never known.
-        assert!(matches!(b.lookup("laser", None, 3 * S), Lookup::Wait(_)));
-        assert!(matches!(b.lookup("laser", None, -1), Lookup::Never(_)));
         assert!(matches!(
-            b.lookup("laser", Some("earth"), S),
+            b.lookup("laser", None, 3 * S, true),
+            Lookup::Wait(_)
+        ));
+        assert!(matches!(
+            b.lookup("laser", None, -1, true),
+            Lookup::Never(_)
+        ));
+        let mut mount = Buffer::new(S);
+        mount.set_static("base", "laser", p(1.0, 0.0, 0.0));
+        assert!(matches!(
+            mount.lookup("laser", None, 0, true),
+            Lookup::Wait(_)
+        ));
+        assert_eq!(
+            mount.lookup("laser", None, 0, false),
+            Lookup::Found(p(1.0, 0.0, 0.0))
+        );
+        assert!(matches!(
+            b.lookup("laser", Some("earth"), S, true),
             Lookup::Wait(NoPose::NotConnected(_))
         ));
     }
@@ -357,12 +383,16 @@ mod tests {
     #[test]
     fn exact_stamps_and_identities_keep_every_bit() {
         let mut b = Buffer::new(S);
-        let pose = p(0.897_060_012_817_382_8, -0.180_771_008_133_888_24, -0.454_003);
+        let pose = p(
+            0.897_060_012_817_382_8,
+            -0.180_771_008_133_888_24,
+            -0.454_003,
+        );
         b.set_static("map", "odom", Planar::IDENTITY);
         b.set_static("base_link", "laser", Planar::IDENTITY);
         b.add("odom", "base_link", 5, pose);
         b.add("odom", "base_link", 9, p(3.0, 3.0, 3.0));
-        assert_eq!(b.lookup("laser", None, 5), Lookup::Found(pose));
+        assert_eq!(b.lookup("laser", None, 5, true), Lookup::Found(pose));
     }
 
     #[test]
@@ -371,16 +401,19 @@ mod tests {
         b.add("odom", "base", 0, p(0.0, 0.0, 3.0));
         b.add("odom", "base", S, p(0.0, 0.0, -3.0));
         b.add("odom", "base", 5 * S, p(0.0, 0.0, -3.0));
-        let Lookup::Found(q) = b.lookup("base", None, S / 2) else {
+        let Lookup::Found(q) = b.lookup("base", None, S / 2, true) else {
             panic!()
         };
         assert!((reduce_heading(q.yaw) - PI).abs() < 1e-9, "{}", q.yaw);
         assert_eq!(
-            b.lookup("base", None, 2 * S),
+            b.lookup("base", None, 2 * S, true),
             Lookup::Never(NoPose::GapTooLong("base".into()))
         );
         b.forget_before(5 * S);
-        assert!(matches!(b.lookup("base", None, 5 * S), Lookup::Found(_)));
+        assert!(matches!(
+            b.lookup("base", None, 5 * S, true),
+            Lookup::Found(_)
+        ));
     }
 
     #[test]

@@ -212,11 +212,7 @@ pub fn topics(path: &Path) -> Result<Vec<Topic>, BagError> {
     let mut out: Vec<Topic> = Vec::new();
     for file in files(path)? {
         let mut channels: Vec<(u16, Topic)> = match summary(&file)? {
-            Some(s) => s
-                .channels
-                .values()
-                .map(|c| (c.id, topic_of(c)))
-                .collect(),
+            Some(s) => s.channels.values().map(|c| (c.id, topic_of(c))).collect(),
             None => {
                 let mut seen = Vec::new();
                 for m in open_messages(&file)? {
@@ -241,7 +237,11 @@ pub fn topics(path: &Path) -> Result<Vec<Topic>, BagError> {
 fn topic_of(c: &mcap::Channel<'_>) -> Topic {
     Topic {
         name: c.topic.clone(),
-        type_name: c.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+        type_name: c
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default(),
     }
 }
 
@@ -317,6 +317,8 @@ impl Waiting {
 pub struct Reader {
     messages: Box<dyn Iterator<Item = Result<mcap::Message<'static>, BagError>> + Send>,
     roles: Vec<(String, Role)>,
+    /// Whether poses move: a chain must then hold a moving link.
+    moving: bool,
     options: Options,
     policy: Policy,
     buffer: Buffer,
@@ -341,7 +343,7 @@ impl Reader {
     /// [`BagError`] if it cannot be read, or has no scan topic.
     pub fn open(path: &Path, options: Options, policy: Policy) -> Result<Self, BagError> {
         let topics = topics(path)?;
-        let roles = roles(&topics, &options)?;
+        let (roles, moving) = roles(&topics, &options)?;
         let mut streams = Vec::new();
         for file in files(path)? {
             let messages = open_messages(&file)?;
@@ -351,6 +353,7 @@ impl Reader {
         Ok(Reader {
             messages: Box::new(streams.into_iter().flatten()),
             roles,
+            moving,
             options,
             policy,
             buffer: Buffer::new(gap),
@@ -405,33 +408,40 @@ impl Reader {
             Role::Scan => msgs::decode::<msgs::Range>(names::RANGE, &m.data).map(|r| {
                 self.waiting.push_back(Waiting::Range(r));
             }),
-            Role::Tf | Role::TfStatic => msgs::decode::<msgs::TfMessage>(names::TF_MESSAGE, &m.data)
-                .map(|tf| {
+            Role::Tf | Role::TfStatic => {
+                msgs::decode::<msgs::TfMessage>(names::TF_MESSAGE, &m.data).map(|tf| {
                     for t in tf.transforms {
-                        let Some(p) = Planar::from_ros(t.transform.translation, t.transform.rotation)
+                        let Some(p) =
+                            Planar::from_ros(t.transform.translation, t.transform.rotation)
                         else {
                             self.stats.undecodable += 1;
                             continue;
                         };
                         self.stats.transforms += 1;
                         if role == Role::TfStatic {
-                            self.buffer.set_static(&t.header.frame_id, &t.child_frame_id, p);
+                            self.buffer
+                                .set_static(&t.header.frame_id, &t.child_frame_id, p);
                         } else {
                             let at = t.header.stamp.nanos();
-                            self.buffer.add(&t.header.frame_id, &t.child_frame_id, at, p);
+                            self.buffer
+                                .add(&t.header.frame_id, &t.child_frame_id, at, p);
                         }
                     }
-                }),
-            Role::Odometry => msgs::decode::<msgs::OdometryHead>(names::ODOMETRY, &m.data).map(
-                |o| match Planar::from_ros(o.pose.position, o.pose.orientation) {
-                    Some(p) => {
-                        self.stats.transforms += 1;
-                        let at = o.header.stamp.nanos();
-                        self.buffer.add(&o.header.frame_id, &o.child_frame_id, at, p);
+                })
+            }
+            Role::Odometry => {
+                msgs::decode::<msgs::OdometryHead>(names::ODOMETRY, &m.data).map(|o| {
+                    match Planar::from_ros(o.pose.position, o.pose.orientation) {
+                        Some(p) => {
+                            self.stats.transforms += 1;
+                            let at = o.header.stamp.nanos();
+                            self.buffer
+                                .add(&o.header.frame_id, &o.child_frame_id, at, p);
+                        }
+                        None => self.stats.undecodable += 1,
                     }
-                    None => self.stats.undecodable += 1,
-                },
-            ),
+                })
+            }
         };
         if role == Role::Scan && decoded.is_ok() {
             self.stats.scans += 1;
@@ -458,10 +468,13 @@ impl Reader {
         let head = self.waiting.front()?;
         let header = head.header();
         let stamp = header.stamp.nanos();
-        let found = match self
-            .buffer
-            .lookup(&header.frame_id, self.options.fixed_frame.as_deref(), stamp)
-        {
+        let moving = self.moving;
+        let found = match self.buffer.lookup(
+            &header.frame_id,
+            self.options.fixed_frame.as_deref(),
+            stamp,
+            moving,
+        ) {
             Lookup::Found(p) => Ok(p),
             Lookup::Wait(why) if final_ => Err(why),
             Lookup::Wait(_) => return None,
@@ -470,11 +483,7 @@ impl Reader {
         let scan = self.waiting.pop_front()?;
         self.buffer.forget_before(stamp);
         let pose = found.and_then(|p| {
-            let pose = Pose::new(
-                p.x as f32,
-                p.y as f32,
-                frames::reduce_heading(p.yaw) as f32,
-            );
+            let pose = Pose::new(p.x as f32, p.y as f32, frames::reduce_heading(p.yaw) as f32);
             if pose.is_finite() {
                 Ok(pose)
             } else {
@@ -555,8 +564,9 @@ pub fn reading(r: f32, min: f32, max: f32) -> Measurement {
     }
 }
 
-/// The topics' roles under the options.
-fn roles(topics: &[Topic], options: &Options) -> Result<Vec<(String, Role)>, BagError> {
+/// The topics' roles under the options, and whether poses move (odometry
+/// asked for, or TF with a moving TF topic).
+fn roles(topics: &[Topic], options: &Options) -> Result<(Vec<(String, Role)>, bool), BagError> {
     let is = |t: &Topic, name: &str| t.type_name == name;
     let scans: Vec<&Topic> = match &options.scan_topic {
         Some(want) => {
@@ -595,7 +605,7 @@ fn roles(topics: &[Topic], options: &Options) -> Result<Vec<(String, Role)>, Bag
         PoseSource::Odometry => false,
         PoseSource::Auto => moving_tf || !topics.iter().any(|t| is(t, names::ODOMETRY)),
     };
-    Ok(topics
+    let roles = topics
         .iter()
         .map(|t| {
             let role = if scans.contains(&t) {
@@ -611,7 +621,8 @@ fn roles(topics: &[Topic], options: &Options) -> Result<Vec<(String, Role)>, Bag
             };
             (t.name.clone(), role)
         })
-        .collect())
+        .collect();
+    Ok((roles, !use_tf || moving_tf))
 }
 
 impl Iterator for Reader {

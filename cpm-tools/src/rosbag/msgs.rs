@@ -301,7 +301,8 @@ pub mod names {
 /// fields, then each type it uses after a line of `=` and `MSG: name`, as
 /// rosbag2 stores them.
 pub mod schemas {
-    const SEP: &str = "================================================================================\n";
+    const SEP: &str =
+        "================================================================================\n";
 
     const HEADER: &str = "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
     const TIME: &str = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
@@ -399,7 +400,11 @@ mod tests {
             header: Header::default(),
             child_frame_id: "base_link".into(),
             pose: Pose {
-                position: Point { x: 1.0, y: 2.0, z: 0.0 },
+                position: Point {
+                    x: 1.0,
+                    y: 2.0,
+                    z: 0.0,
+                },
                 orientation: Quaternion::default(),
             },
         };
@@ -410,7 +415,12 @@ mod tests {
             twist_covariance: [[0.0; 6]; 6],
         };
         let bytes = encode("Odometry", &odom).unwrap();
-        assert_eq!(bytes.len(), 4 + 4 + 4 + 4 + 10 + 2 + 7 * 8 + 36 * 8 + 6 * 8 + 36 * 8);
+        // Encapsulation, stamp, empty frame id (length and its NUL), padding
+        // to 4, "base_link" and its NUL, padding to 8, then the float64s.
+        assert_eq!(
+            bytes.len(),
+            4 + 8 + 5 + 3 + 4 + 10 + 2 + (7 + 36 + 6 + 36) * 8
+        );
         let back: OdometryHead = decode("Odometry", &bytes).unwrap();
         assert_eq!(back, head);
     }
