@@ -248,13 +248,13 @@ impl std::error::Error for DecodeError {}
 /// end before the fields do.
 pub fn decode<T: DeserializeOwned>(type_name: &'static str, data: &[u8]) -> Result<T, DecodeError> {
     let err = |problem: String| DecodeError { type_name, problem };
-    let (Some(head), Some(body)) = (data.get(..4), data.get(4..)) else {
+    let (Some(&[a, b, _, _]), Some(body)) = (data.get(..4), data.get(4..)) else {
         return Err(err(format!(
             "{} bytes, shorter than the 4-byte encapsulation header",
             data.len()
         )));
     };
-    let decoded = match (head[0], head[1]) {
+    let decoded = match (a, b) {
         (0, 1) => cdr_encoding::from_bytes::<T, LittleEndian>(body),
         (0, 0) => cdr_encoding::from_bytes::<T, BigEndian>(body),
         (a, b) => {
