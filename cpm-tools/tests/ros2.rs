@@ -65,6 +65,12 @@ fn range(t: i64, r: f32) -> Range {
 /// base_link at 1, 2 and 3 s, after every scan in the file), /sonar Range messages at the given stamps,
 /// and one undecodable message.
 fn bag(ranges: &[(i64, f32)]) -> Vec<u8> {
+    bag_on(&[(S, 1.0), (2 * S, 2.0), (3 * S, 3.0)], ranges)
+}
+
+/// [`bag`] with the robot at `(x, 1)` facing +y at each `(stamp, x)` of
+/// `poses` on /tf.
+fn bag_on(poses: &[(i64, f64)], ranges: &[(i64, f32)]) -> Vec<u8> {
     let mut w = mcap::WriteOptions::new()
         .profile("ros2")
         .create(Cursor::new(Vec::new()))
@@ -100,7 +106,7 @@ fn bag(ranges: &[(i64, f32)]) -> Vec<u8> {
         put(c_sonar, t, msgs::encode("Range", &range(t, r)).unwrap());
     }
     put(c_sonar, 2 * S, vec![0, 1, 0]);
-    for (t, x) in [(S, 1.0), (2 * S, 2.0), (3 * S, 3.0)] {
+    for &(t, x) in poses {
         put(
             c_tf,
             t,
@@ -154,8 +160,8 @@ fn ranges_are_placed_on_the_tf_chain_and_read_under_rep_117() {
     assert!((p.theta - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
     assert_eq!(s.readings, [Measurement::Range(1.5)]);
     assert_eq!(
-        (s.fan, s.aperture, s.max_reading, s.stamp),
-        (None, 0.5, 4.0, 1.5)
+        (s.fan, s.aperture, s.max_reading, s.timestamp, s.line),
+        (None, 0.5, 4.0, 1.5, 2)
     );
     let got: Vec<_> = sweeps[1..].iter().map(|s| s.readings[0]).collect();
     assert_eq!(
@@ -218,6 +224,8 @@ fn a_range_bag_replays_and_bad_files_are_typed_errors() {
     );
     assert!(report.cells_updated > 0);
     assert_eq!(report.skipped_lines, 1);
+    // The undecodable message is counted, not listed.
+    assert_eq!((report.skipped_total, report.skipped.len()), (1, 0));
     assert!((report.beam_angle - 0.5).abs() < 1e-6);
 
     // A truncated file: a typed error, no panic.
@@ -323,4 +331,31 @@ fn recorded_maps_are_the_maps() {
     cpm::ros::occupancy_grid(&map.view().unwrap(), &mut last).unwrap();
     assert_eq!(current.unwrap(), last);
     assert_eq!((maps, grids), (3, 3));
+}
+
+#[test]
+fn a_bag_pose_that_jumps_is_skipped_and_sizes_nothing() {
+    // Poses every 0.5 s, 0.1 m apart, but the 7th is 1 km away; one scan
+    // at each pose's stamp.
+    let stamps: Vec<i64> = (1..=12).map(|k| k * S / 2).collect();
+    let poses: Vec<(i64, f64)> = stamps
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| (t, if i == 6 { 1000.0 } else { 0.1 * i as f64 }))
+        .collect();
+    let ranges: Vec<(i64, f32)> = stamps.iter().map(|&t| (t, 1.5)).collect();
+    let path = write("jump.mcap", &bag_on(&poses, &ranges));
+    let mut options = Options::default();
+    options.settings.max_range = 4.0;
+    let report = replay::run(&path, &options, &mut |_, _| {}).unwrap();
+    assert_eq!(report.scans, 11);
+    let lines: Vec<usize> = report.pose_jumps.iter().map(|j| j.line).collect();
+    assert_eq!(lines, [7], "the 7th scan message");
+    assert!(report.map.width() < 100, "{}", report.map.width());
+
+    // Without the screen the jump is mapped and sizes the map.
+    options.jumps = options.jumps.with_max_speed(f64::INFINITY);
+    let report = replay::run(&path, &options, &mut |_, _| {}).unwrap();
+    assert_eq!((report.scans, report.pose_jumps.len()), (12, 0));
+    assert!(report.map.width() > 9000, "{}", report.map.width());
 }

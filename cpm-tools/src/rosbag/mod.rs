@@ -322,7 +322,8 @@ pub struct Reader {
     options: Options,
     policy: Policy,
     buffer: Buffer,
-    waiting: VecDeque<Waiting>,
+    /// The waiting scans, each with its 1-based number among the scans.
+    waiting: VecDeque<(usize, Waiting)>,
     stats: Stats,
     done: bool,
 }
@@ -402,11 +403,13 @@ impl Reader {
             Role::Other => return Ok(()),
             Role::Scan if type_name == names::LASER_SCAN => {
                 msgs::decode::<msgs::LaserScan>(names::LASER_SCAN, &m.data).map(|s| {
-                    self.waiting.push_back(Waiting::Laser(s));
+                    let n = self.stats.scans + 1;
+                    self.waiting.push_back((n, Waiting::Laser(s)));
                 })
             }
             Role::Scan => msgs::decode::<msgs::Range>(names::RANGE, &m.data).map(|r| {
-                self.waiting.push_back(Waiting::Range(r));
+                let n = self.stats.scans + 1;
+                self.waiting.push_back((n, Waiting::Range(r)));
             }),
             Role::Tf | Role::TfStatic => {
                 msgs::decode::<msgs::TfMessage>(names::TF_MESSAGE, &m.data).map(|tf| {
@@ -465,7 +468,7 @@ impl Reader {
     /// The first waiting scan's sweep, if its pose is settled; `final_`:
     /// no more messages (or too many waiting), so a `Wait` is a miss.
     fn settle(&mut self, final_: bool) -> Option<Settled> {
-        let head = self.waiting.front()?;
+        let (_, head) = self.waiting.front()?;
         let header = head.header();
         let stamp = header.stamp.nanos();
         let moving = self.moving;
@@ -480,7 +483,7 @@ impl Reader {
             Lookup::Wait(_) => return None,
             Lookup::Never(why) => Err(why),
         };
-        let scan = self.waiting.pop_front()?;
+        let (number, scan) = self.waiting.pop_front()?;
         self.buffer.forget_before(stamp);
         let pose = found.and_then(|p| {
             let pose = Pose::new(p.x as f32, p.y as f32, frames::reduce_heading(p.yaw) as f32);
@@ -491,7 +494,7 @@ impl Reader {
             }
         });
         Some(match pose {
-            Ok(pose) => Settled::Sweep(sweep(&scan, pose)),
+            Ok(pose) => Settled::Sweep(sweep(number, &scan, pose)),
             Err(why) => {
                 self.stats.without_pose += 1;
                 match self.policy {
@@ -510,12 +513,16 @@ enum Settled {
     Error(BagError),
 }
 
-/// The sweep of a scan at `pose` (the sensor's pose in the fixed frame).
-fn sweep(scan: &Waiting, pose: Pose) -> Sweep {
+/// The sweep of scan number `line` at `pose` (the sensor's pose in the
+/// fixed frame).
+fn sweep(line: usize, scan: &Waiting, pose: Pose) -> Sweep {
     match scan {
         Waiting::Laser(s) => {
             let n = s.ranges.len();
             Sweep {
+                line,
+                timestamp: s.header.stamp.seconds(),
+                pose,
                 beams: (0..n)
                     .map(|i| {
                         let angle = s.angle_min + i as f32 * s.angle_increment;
@@ -530,16 +537,17 @@ fn sweep(scan: &Waiting, pose: Pose) -> Sweep {
                 fan: Some((pose, s.angle_min, s.angle_increment)),
                 aperture: s.angle_increment.abs(),
                 max_reading: s.range_max,
-                stamp: s.header.stamp.seconds(),
             }
         }
         Waiting::Range(r) => Sweep {
+            line,
+            timestamp: r.header.stamp.seconds(),
+            pose,
             beams: vec![pose],
             readings: vec![reading(r.range, r.min_range, r.max_range)],
             fan: None,
             aperture: r.field_of_view,
             max_reading: r.max_range,
-            stamp: r.header.stamp.seconds(),
         },
     }
 }
