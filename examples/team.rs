@@ -5,6 +5,7 @@
 //! cargo run --release --example team                 # the paper's setting
 //! cargo run --release --example team -- --help       # robots, seconds, seed, multipath, ...
 //! cargo run --release --example team -- --unknown-frames  # no shared frame
+//! cargo run --release --example team -- --mcap-out team.mcap   # the team map's growth, for Foxglove
 //! ```
 //!
 //! With `--unknown-frames` every robot but the first maps in its own
@@ -81,6 +82,18 @@ struct Args {
     /// place the robots it has not placed yet.
     #[arg(long, default_value_t = 10.0)]
     align_period: f32,
+    /// Also write the leader's team map as it grows, as an MCAP file
+    /// (nav_msgs/OccupancyGrid on /map, map_msgs/OccupancyGridUpdate on
+    /// /map_updates, foxglove.Grid on /map_grid; simulated time).
+    #[arg(long)]
+    mcap_out: Option<PathBuf>,
+    /// Whole team maps per simulated second in --mcap-out.
+    #[arg(long, default_value_t = 0.5)]
+    map_rate: f64,
+    /// Updates per simulated second in --mcap-out between whole maps (the
+    /// team map changes at each exchange).
+    #[arg(long, default_value_t = 5.0)]
+    update_rate: f64,
 }
 
 fn main() -> ExitCode {
@@ -120,7 +133,29 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     }
     let started = Instant::now();
     let mut sim = Simulation::new(config, World::paper_arena())?;
-    sim.run_until(args.seconds)?;
+    match &args.mcap_out {
+        None => sim.run_until(args.seconds)?,
+        Some(path) => {
+            // The same cycles as one run_until, with the team map recorded
+            // after every 0.2 s of simulated time.
+            let rates = cpm_tools::mcap_out::Rates::from_hz(args.map_rate, args.update_rate);
+            let mut recorder = cpm_tools::mcap_out::Recorder::create(path, rates)?;
+            let mut t = 0.0f32;
+            while t < args.seconds {
+                t = (t + 0.2).min(args.seconds);
+                sim.run_until(t)?;
+                recorder.observe(f64::from(sim.seconds()), &sim.team_map()?)?;
+            }
+            sim.exchange()?;
+            let w = recorder.finish(f64::from(sim.seconds()), &sim.team_map()?)?;
+            println!(
+                "wrote: {} ({} team maps, {} updates)",
+                path.display(),
+                w.maps,
+                w.updates
+            );
+        }
+    }
     // A last exchange, so that the team map holds every reading.
     sim.exchange()?;
     let elapsed = started.elapsed();

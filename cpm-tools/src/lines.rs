@@ -144,6 +144,8 @@ pub enum ReadError {
     /// The input broke off after some of it was read (a truncated or
     /// corrupt `.gz`): what came before it was yielded, nothing after.
     Broken(InputBreak),
+    /// A ROS 2 bag could not be read ([`crate::rosbag`]).
+    Bag(crate::rosbag::BagError),
 }
 
 impl fmt::Display for ReadError {
@@ -152,6 +154,7 @@ impl fmt::Display for ReadError {
             ReadError::Io(e) => write!(f, "read error: {e}"),
             ReadError::Line(e) => e.fmt(f),
             ReadError::Broken(b) => b.fmt(f),
+            ReadError::Bag(e) => e.fmt(f),
         }
     }
 }
@@ -162,6 +165,7 @@ impl std::error::Error for ReadError {
             ReadError::Io(e) => Some(e),
             ReadError::Line(e) => Some(e),
             ReadError::Broken(_) => None,
+            ReadError::Bag(e) => Some(e),
         }
     }
 }

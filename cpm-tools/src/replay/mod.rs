@@ -62,8 +62,20 @@
 //! cells) and marked in a bitmap of one bit per cell. The tracking is timed
 //! apart ([`Report::track_seconds`]).
 //!
-//! The log's kind is told by its content: a sonar log's first line is
-//! `CPMSONAR` ([`crate::sonarlog`]), anything else is read as CARMEN.
+//! The log's kind is told by its content: a file that starts with the MCAP
+//! magic (or a folder of `.mcap` files) is a ROS 2 bag ([`crate::rosbag`]),
+//! a sonar log's first line is `CPMSONAR` ([`crate::sonarlog`]), anything
+//! else is read as CARMEN. Every pose's heading is reduced to `[−π, π]`
+//! before mapping ([`crate::rosbag::frames::reduce_heading`]), so the map
+//! does not depend on which multiple of 2π a log wrote (a bag's quaternions
+//! cannot carry it).
+//!
+//! A bag goes through the same passes: its poses are screened for jumps
+//! like a log's (a sweep's "line" is then the scan's number among the scan
+//! topic's messages), and REP 117 says which readings are "no return"
+//! (`+inf`), so the census does not decide it; a message that does not
+//! decode and a scan without a pose are counted in
+//! [`Report::skipped_lines`], not listed.
 //!
 //! # Measured on the shared logs
 //!
@@ -100,7 +112,7 @@ use crate::baseline::RayMap;
 use crate::jumps::{JumpRule, PoseScreen};
 use crate::mapio::Occupancy;
 use crate::noreturn::{self, Census, NoReturnRule};
-use crate::{Bounds, HeapGrid, InputBreak, Policy, ReadError, carmen};
+use crate::{Bounds, HeapGrid, InputBreak, Policy, ReadError, carmen, rosbag};
 
 mod report;
 mod settings;
@@ -118,7 +130,7 @@ pub use walls::WallsKept;
 pub const MAX_LISTED: usize = 1_000_000;
 
 /// Replay settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     /// The sensor model and the map.
     pub settings: Settings,
@@ -134,6 +146,8 @@ pub struct Options {
     pub margin: f32,
     /// CARMEN reader settings.
     pub carmen: carmen::Options,
+    /// ROS 2 bag reader settings.
+    pub rosbag: rosbag::Options,
     /// Also build the [`crate::baseline`] ray-casting map.
     pub baseline: bool,
     /// The baseline's log-odds increments `(free, occupied)`: the
@@ -162,6 +176,7 @@ impl Default for Options {
             policy: Policy::Skip,
             margin: 1.0,
             carmen: carmen::Options::default(),
+            rosbag: rosbag::Options::default(),
             baseline: false,
             baseline_log_odds: (crate::baseline::L_FREE, crate::baseline::L_OCC),
             jumps: JumpRule::DEFAULT,
@@ -241,6 +256,21 @@ pub fn run_with_cells<C: Cell>(
     options: &Options,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Report<C>, ReplayError> {
+    run_observed(path, options, progress, &mut |_, _| {})
+}
+
+/// [`run_with_cells`], calling `observe(sweep, map)` after each scan of the
+/// mapping pass with the scan and the map as it now is (to record the
+/// map's growth, [`crate::mcap_out`]).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_observed<C: Cell>(
+    path: &Path,
+    options: &Options,
+    progress: &mut dyn FnMut(usize, usize),
+    observe: &mut dyn FnMut(&Sweep, &cpm::GridView<'_, C>),
+) -> Result<Report<C>, ReplayError> {
     let started = Instant::now();
     let settings = options.settings;
     let kind = detect(path)?;
@@ -250,7 +280,7 @@ pub fn run_with_cells<C: Cell>(
     let survey = survey(path, kind, options)?;
     let no_return = (kind == LogKind::Carmen)
         .then(|| noreturn::decide(&survey.census, survey.declared, options.carmen.max_reading));
-    let mut options = *options;
+    let mut options = options.clone();
     options.carmen.no_return = no_return.as_ref().map(|d| d.rule);
     if let Some(n) = survey.beams {
         options.carmen.beams = carmen::BeamCount::Exactly(n);
@@ -450,6 +480,7 @@ pub fn run_with_cells<C: Cell>(
                 t_track += t.elapsed();
             }
             r.scans += 1;
+            observe(&sweep, &view.view());
             progress(r.scans, total);
         }
     }
@@ -497,7 +528,7 @@ struct Survey {
 /// Pass 1: count the readings, screen the poses, list the bad lines, note
 /// a break.
 fn survey(path: &Path, kind: LogKind, options: &Options) -> Result<Survey, ReplayError> {
-    let mut options = *options;
+    let mut options = options.clone();
     // Every reading as read: the census decides what no return is.
     options.carmen.no_return = Some(NoReturnRule::at_or_above(f32::INFINITY));
     // Every beam count, counted: the most common one is the laser's.
@@ -558,6 +589,10 @@ fn survey(path: &Path, kind: LogKind, options: &Options) -> Result<Survey, Repla
         .max_by_key(|(n, lines)| (lines.len(), std::cmp::Reverse(**n)))
         .map(|(n, _)| *n);
     let mut bad_lines = sweeps.skipped();
+    if kind == LogKind::Bag {
+        // A bag's skipped messages are counted, not listed.
+        unlisted += bad_lines;
+    }
     let mut jumps = screen.finish();
     if let Some(expected) = beams {
         let mut wrong: Vec<(usize, usize)> = counts

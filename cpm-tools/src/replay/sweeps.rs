@@ -1,6 +1,7 @@
 //! A log as a stream of [`Sweep`]s, whatever its format: the one place
 //! that knows the log kinds (a further format is one more
-//! [`LogKind`] and one more arm here).
+//! [`LogKind`] and one more arm here). A ROS 2 bag is the second kind
+//! ([`crate::rosbag`]).
 
 use std::fmt;
 use std::io::BufRead;
@@ -11,7 +12,7 @@ use cpm::{Measurement, Pose};
 use super::Options;
 use crate::lines::open_maybe_gz;
 use crate::noreturn::Declared;
-use crate::{LineError, ReadError, carmen, sonarlog};
+use crate::{LineError, ReadError, carmen, rosbag, sonarlog};
 
 /// The kind of log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,14 +21,17 @@ pub enum LogKind {
     Carmen,
     /// A [`crate::sonarlog`] log.
     Sonar,
+    /// A ROS 2 bag ([`crate::rosbag`]).
+    Bag,
 }
 
 /// One scan: its readings and where each beam points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sweep {
-    /// The scan's 1-based line number in the log.
+    /// The scan's 1-based line number in the log (a bag: the scan's 1-based
+    /// number among the scan topic's messages).
     pub line: usize,
-    /// The scan's timestamp, seconds.
+    /// The scan's timestamp, seconds (a bag: the header stamp).
     pub timestamp: f64,
     /// The sensor's (laser) or robot's (sonar rig) pose in the world.
     pub pose: Pose,
@@ -45,12 +49,17 @@ pub struct Sweep {
     pub max_reading: f32,
 }
 
-/// Tell a log's kind from its first non-blank, non-comment line (a log that
-/// cannot be read that far is taken as CARMEN, whose reader then says why).
+/// Tell a log's kind: a file that starts with the MCAP magic (or a folder
+/// of `.mcap` files) is a ROS 2 bag ([`rosbag::is_bag`]); otherwise the
+/// first non-blank, non-comment line decides (a log that cannot be read
+/// that far is taken as CARMEN, whose reader then says why).
 ///
 /// # Errors
 /// [`ReadError::Io`] if the file cannot be opened (the message names it).
 pub fn detect(path: &Path) -> Result<LogKind, ReadError> {
+    if rosbag::is_bag(path) {
+        return Ok(LogKind::Bag);
+    }
     let mut r = open_maybe_gz(path)?;
     let mut line = Vec::new();
     loop {
@@ -80,6 +89,7 @@ pub struct Sweeps {
 enum SweepsInner {
     Carmen(carmen::Reader<Box<dyn BufRead + Send>>),
     Sonar(sonarlog::Reader<Box<dyn BufRead + Send>>),
+    Bag(Box<rosbag::Reader>),
 }
 
 impl fmt::Debug for Sweeps {
@@ -90,10 +100,12 @@ impl fmt::Debug for Sweeps {
 
 impl Sweeps {
     /// Open a log of `kind`; with `record`, each bad line skipped is kept
-    /// for [`Sweeps::drain_skipped`].
+    /// for [`Sweeps::drain_skipped`] (a bag's skipped messages are only
+    /// counted, [`Sweeps::skipped`]).
     ///
     /// # Errors
-    /// [`ReadError`] if it cannot be opened or (sonar) its header is bad.
+    /// [`ReadError`] if it cannot be opened, (sonar) its header is bad or
+    /// (bag) it has no scan topic.
     pub fn open(
         path: &Path,
         kind: LogKind,
@@ -112,15 +124,21 @@ impl Sweeps {
                         .policy(options.policy)
                         .record_skipped(record),
                 ),
+                LogKind::Bag => SweepsInner::Bag(Box::new(
+                    rosbag::Reader::open(path, options.rosbag.clone(), options.policy)
+                        .map_err(ReadError::Bag)?,
+                )),
             },
         })
     }
 
-    /// Bad lines skipped so far.
+    /// Bad lines skipped so far (a bag: messages that did not decode and
+    /// scans that got no pose).
     pub fn skipped(&self) -> usize {
         match &self.inner {
             SweepsInner::Carmen(r) => r.skipped(),
             SweepsInner::Sonar(r) => r.skipped(),
+            SweepsInner::Bag(r) => r.skipped(),
         }
     }
 
@@ -129,15 +147,17 @@ impl Sweeps {
         match &mut self.inner {
             SweepsInner::Carmen(r) => r.drain_skipped().collect(),
             SweepsInner::Sonar(r) => r.drain_skipped().collect(),
+            SweepsInner::Bag(_) => Vec::new(),
         }
     }
 
     /// The maximum range the log states itself, read so far (CARMEN only:
-    /// a sonar log's `SENSOR` range is its no-echo reading by definition).
+    /// a sonar log's `SENSOR` range is its no-echo reading by definition,
+    /// and a bag's readings say "no return" themselves, REP 117).
     pub fn declared(&self) -> Option<Declared> {
         match &self.inner {
             SweepsInner::Carmen(r) => r.declared(),
-            SweepsInner::Sonar(_) => None,
+            SweepsInner::Sonar(_) | SweepsInner::Bag(_) => None,
         }
     }
 }
@@ -147,17 +167,23 @@ impl Iterator for Sweeps {
 
     fn next(&mut self) -> Option<Self::Item> {
         Some(match &mut self.inner {
-            SweepsInner::Carmen(r) => r.next()?.map(|s| Sweep {
-                line: s.line,
-                timestamp: s.timestamp,
-                pose: s.pose,
-                beams: (0..s.ranges.len())
-                    .map(|i| Pose::new(s.pose.x, s.pose.y, s.pose.theta + s.beam_angle(i)))
-                    .collect(),
-                readings: (0..s.ranges.len()).map(|i| s.measurement(i)).collect(),
-                fan: Some((s.pose, s.start_angle, s.angle_increment)),
-                aperture: s.angle_increment.abs(),
-                max_reading: s.max_reading,
+            SweepsInner::Carmen(r) => r.next()?.map(|mut s| {
+                // The heading in [−π, π], as a bag's (whose quaternions
+                // cannot carry a multiple of 2π): a log and its bag map to
+                // the same cells.
+                s.pose.theta = reduced(s.pose.theta);
+                Sweep {
+                    line: s.line,
+                    timestamp: s.timestamp,
+                    pose: s.pose,
+                    beams: (0..s.ranges.len())
+                        .map(|i| Pose::new(s.pose.x, s.pose.y, s.pose.theta + s.beam_angle(i)))
+                        .collect(),
+                    readings: (0..s.ranges.len()).map(|i| s.measurement(i)).collect(),
+                    fan: Some((s.pose, s.start_angle, s.angle_increment)),
+                    aperture: s.angle_increment.abs(),
+                    max_reading: s.max_reading,
+                }
             }),
             SweepsInner::Sonar(r) => {
                 let rig = r.rig().clone();
@@ -184,6 +210,12 @@ impl Iterator for Sweeps {
                     max_reading: rig.max_range,
                 })
             }
+            SweepsInner::Bag(r) => r.next()?.map_err(ReadError::Bag),
         })
     }
+}
+
+/// A heading in `[−π, π]` (unchanged if already there).
+fn reduced(theta: f32) -> f32 {
+    rosbag::frames::reduce_heading(f64::from(theta)) as f32
 }

@@ -10,6 +10,7 @@ use cpm::{Clamp, NoEcho};
 use cpm_tools::Policy;
 use cpm_tools::carmen::{self, BadBeams, FlaserAngles};
 use cpm_tools::replay::{Options, Settings};
+use cpm_tools::rosbag::{self, PoseSource};
 
 /// `--no-return`: `ignore`, `free` or `free-up-to=<metres>`.
 fn parse_no_return(s: &str) -> Result<NoEcho, String> {
@@ -77,6 +78,16 @@ pub enum AnglesArg {
     Edge,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PosesArg {
+    /// TF if the bag has a moving TF topic, else odometry.
+    Auto,
+    /// The TF tree (/tf, /tf_static).
+    Tf,
+    /// nav_msgs/Odometry, with /tf_static for the sensor's mount.
+    Odom,
+}
+
 const AFTER_HELP: &str = "\
 Damaged logs. Nothing read is lost and everything left out is said:
   - a bad line is skipped and listed with its line number and reason (the
@@ -110,8 +121,9 @@ Exit status: 0 the map was written; 1 an error (nothing written, the
 message names the file); 2 a bad command line; 3 under --strict, the map
 was written but the input broke off or scans were skipped for pose jumps.";
 
-/// Replay a CARMEN laser log or a cpm sonar log (told apart by content,
-/// .gz read transparently) into a cpm occupancy map.
+/// Replay a CARMEN laser log, a cpm sonar log or a ROS 2 bag (an .mcap
+/// file or a rosbag2 folder; told apart by content, .gz read
+/// transparently) into a cpm occupancy map.
 ///
 /// The sensor model defaults to the setting recommended for a 2-D laser
 /// (no return ignored, free floor 0.47, occupied floor 0.36, paper
@@ -172,6 +184,20 @@ pub struct Args {
     /// skipping that beam only.
     #[arg(long, help_heading = "Input (CARMEN)")]
     pub reject_bad_beams: bool,
+    /// The LaserScan or Range topic to map [default: the first LaserScan
+    /// topic, else every Range topic].
+    #[arg(long, help_heading = "Input (ROS 2 bag)")]
+    pub scan_topic: Option<String>,
+    /// Where poses come from (auto: TF if the bag has /tf, else odometry).
+    #[arg(long, value_enum, default_value_t = PosesArg::Auto, help_heading = "Input (ROS 2 bag)")]
+    pub poses: PosesArg,
+    /// The frame the map is in [default: the top of each scan's frame
+    /// chain].
+    #[arg(long, help_heading = "Input (ROS 2 bag)")]
+    pub fixed_frame: Option<String>,
+    /// Longest gap between two pose samples interpolated across, seconds.
+    #[arg(long, default_value_t = 1.0, help_heading = "Input (ROS 2 bag)")]
+    pub max_pose_gap: f64,
     /// Stop at the first bad line (an error, no map); exit with status 3
     /// after writing the map if the input broke off or poses jumped.
     #[arg(long, help_heading = "Damaged logs")]
@@ -215,6 +241,19 @@ pub struct Args {
     /// Output directory.
     #[arg(long, default_value = "out", help_heading = "Output")]
     pub out: PathBuf,
+    /// Also write the map's growth as an MCAP file: nav_msgs/OccupancyGrid
+    /// on /map, map_msgs/OccupancyGridUpdate on /map_updates,
+    /// foxglove.Grid on /map_grid.
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    pub mcap_out: Option<PathBuf>,
+    /// Whole maps per second of log time in --mcap-out (0: after every
+    /// scan).
+    #[arg(long, default_value_t = 1.0, help_heading = "Output")]
+    pub map_rate: f64,
+    /// Updates per second of log time in --mcap-out between whole maps (0:
+    /// after every scan).
+    #[arg(long, default_value_t = 10.0, help_heading = "Output")]
+    pub update_rate: f64,
 }
 
 impl Args {
@@ -252,6 +291,20 @@ impl Args {
         }
     }
 
+    /// The bag reader's options.
+    fn rosbag(&self) -> rosbag::Options {
+        rosbag::Options {
+            scan_topic: self.scan_topic.clone(),
+            poses: match self.poses {
+                PosesArg::Auto => PoseSource::Auto,
+                PosesArg::Tf => PoseSource::Tf,
+                PosesArg::Odom => PoseSource::Odometry,
+            },
+            fixed_frame: self.fixed_frame.clone(),
+            max_pose_gap: self.max_pose_gap,
+        }
+    }
+
     /// The replay's options.
     pub fn options(&self) -> Options {
         let defaults = Options::default();
@@ -264,6 +317,7 @@ impl Args {
                 Policy::Skip
             },
             carmen: self.carmen(),
+            rosbag: self.rosbag(),
             baseline: self.baseline,
             jumps: defaults.jumps.with_max_speed(self.max_speed),
             bounds: self.bounds,

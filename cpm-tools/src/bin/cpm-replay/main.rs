@@ -1,5 +1,6 @@
-//! `cpm-replay`: map a CARMEN or sonar log with `cpm` and write the map as
-//! PNG and as a ROS `map_server` PGM + YAML pair.
+//! `cpm-replay`: map a CARMEN log, a sonar log or a ROS 2 bag (rosbag2
+//! MCAP) with `cpm` and write the map as PNG and as a ROS `map_server` PGM +
+//! YAML pair, and with `--mcap-out` its growth as an MCAP file.
 //!
 //! Rooms: [`args`] (the flags and the replay's options), [`summary`] (what
 //! the replay did, what it skipped and why), [`score`] (the maps against a
@@ -17,6 +18,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use clap::Parser;
+use cpm_tools::mcap_out::{Rates, Recorder};
 use cpm_tools::replay::{self, ReplayError};
 use cpm_tools::{ReadError, mapio};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -62,11 +64,37 @@ fn run(args: Args) -> Result<ExitCode, String> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} scans {elapsed_precise} eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let report = replay::run(&args.log, &options, &mut |done, total| {
+    let mut progress = |done: usize, total: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
-    })
-    .map_err(|e| replay_error(&args.log, e))?;
+    };
+    let (report, recorded) = match &args.mcap_out {
+        None => (
+            replay::run(&args.log, &options, &mut progress)
+                .map_err(|e| replay_error(&args.log, e))?,
+            None,
+        ),
+        Some(path) => {
+            let cannot =
+                |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+            let rates = Rates::from_hz(args.map_rate, args.update_rate);
+            let mut recorder = Recorder::create(path, rates).map_err(|e| cannot(&e))?;
+            let (mut failed, mut last) = (None, 0.0f64);
+            let report = replay::run_observed(&args.log, &options, &mut progress, &mut |s, map| {
+                last = last.max(s.timestamp);
+                if failed.is_none() {
+                    failed = recorder.observe(s.timestamp, map).err();
+                }
+            })
+            .map_err(|e| replay_error(&args.log, e))?;
+            if let Some(e) = failed {
+                return Err(cannot(&e));
+            }
+            let view = report.map.view().map_err(|e| cannot(&e))?;
+            let written = recorder.finish(last, &view).map_err(|e| cannot(&e))?;
+            (report, Some((path, written)))
+        }
+    };
     bar.finish_and_clear();
 
     std::fs::create_dir_all(&args.out).map_err(|e| {
@@ -87,6 +115,14 @@ fn run(args: Args) -> Result<ExitCode, String> {
             "wrote: {} ({} skipped lines)",
             file.display(),
             report.skipped.len()
+        );
+    }
+    if let Some((path, w)) = recorded {
+        println!(
+            "wrote: {} ({} maps on /map and /map_grid, {} updates on /map_updates)",
+            path.display(),
+            w.maps,
+            w.updates
         );
     }
     println!("wrote: {}", png.display());

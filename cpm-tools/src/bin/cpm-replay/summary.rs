@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use cpm_tools::replay::{Report, WallsKept};
+use cpm_tools::replay::{LogKind, Report, WallsKept};
 
 use crate::args::Args;
 
@@ -40,7 +40,7 @@ pub fn print(args: &Args, report: &Report) {
         report.pattern_range
     );
     println!(
-        "scans used: {}, beams: {} ({} echoes, {} cones free, {} no return freed up to a range, {} no return ignored, {} bad beams skipped, {} below min range), scans refused: {}, lines skipped: {}",
+        "scans used: {}, beams: {} ({} echoes, {} cones free, {} no return freed up to a range, {} no return ignored, {} bad beams skipped, {} below min range), scans refused: {}, {}: {}",
         report.scans,
         report.beams,
         report.echoes,
@@ -50,6 +50,7 @@ pub fn print(args: &Args, report: &Report) {
         report.bad_beams,
         report.below_min_range,
         report.update_errors,
+        skipped_what(report),
         report.skipped_lines
     );
     skipped(args, report);
@@ -82,14 +83,28 @@ pub fn print(args: &Args, report: &Report) {
     }
 }
 
+/// What [`Report::skipped_lines`] counts: bad lines of a log; a bag's
+/// messages that did not decode and scans that got no pose.
+fn skipped_what(report: &Report) -> &'static str {
+    match report.kind {
+        LogKind::Bag => "bag messages skipped (undecodable or without a pose)",
+        _ => "lines skipped",
+    }
+}
+
 /// The skipped lines: counts by reason, then the first `--list` (all with
 /// `--verbose`).
 fn skipped(args: &Args, report: &Report) {
     if report.skipped_total == 0 {
         return;
     }
+    // A bag's "line" is the scan's number among the scan messages.
+    let (unit, bad) = match report.kind {
+        LogKind::Bag => ("scans", "bad messages"),
+        _ => ("lines", "bad lines"),
+    };
     println!(
-        "not mapped: {} lines ({} bad lines, {} pose jumps, {} scans refused)",
+        "not mapped: {} {unit} ({} {bad}, {} pose jumps, {} scans refused)",
         report.skipped_total,
         report.skipped_lines,
         report.pose_jumps.len(),
