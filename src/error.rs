@@ -65,6 +65,9 @@ pub enum Error {
     /// `MAX_COORDINATE_CELLS` cells from zero, where f32 can no longer place
     /// a point to 1/128 of a cell.
     CoordinateOutOfRange,
+    /// A global cell index lies outside a rolling map's window
+    /// ([`crate::RollingGrid::page_in`]).
+    CellOffWindow,
 }
 
 impl fmt::Display for Error {
@@ -106,6 +109,9 @@ impl fmt::Display for Error {
             }
             Error::CoordinateOutOfRange => {
                 f.write_str("a coordinate is too far from zero for f32 to place cells accurately")
+            }
+            Error::CellOffWindow => {
+                f.write_str("a global cell is outside the rolling map's window")
             }
         }
     }

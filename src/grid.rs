@@ -136,25 +136,75 @@ pub struct Counts {
 }
 
 /// Dimensions, geometry and clamp of a grid: everything but the cells.
+///
+/// **Ring addressing.** `geometry` is the lattice the cells lie on (its
+/// origin is the lower-left corner of global cell `(0, 0)`); the view's cell
+/// `(ix, iy)` is global cell `window + (ix, iy)` and lives at buffer index
+/// `((iy + ring.1) mod H)·W + (ix + ring.0) mod W`. A fixed grid has
+/// `window = ring = (0, 0)` (plain row-major); a rolling map
+/// ([`crate::rolling`]) keeps `ring = window mod (W, H)`, so that a global
+/// cell keeps its slot while the window moves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Layout {
     pub(crate) width: usize,
     pub(crate) height: usize,
     pub(crate) geometry: Geometry,
     pub(crate) clamp: Clamp,
+    /// Global index of the view's cell `(0, 0)` on `geometry`'s lattice.
+    pub(crate) window: (i32, i32),
+    /// Buffer column and row of the view's cell `(0, 0)`: `< (width, height)`.
+    pub(crate) ring: (usize, usize),
+}
+
+/// `a mod n` for `a < 2n`: one compare and a subtraction.
+#[inline(always)]
+pub(crate) fn wrap(a: usize, n: usize) -> usize {
+    if a >= n { a - n } else { a }
 }
 
 impl Layout {
-    fn index(&self, ix: usize, iy: usize) -> Option<usize> {
+    /// A plain row-major layout (no ring offset).
+    pub(crate) const fn fixed(
+        width: usize,
+        height: usize,
+        geometry: Geometry,
+        clamp: Clamp,
+    ) -> Self {
+        Layout {
+            width,
+            height,
+            geometry,
+            clamp,
+            window: (0, 0),
+            ring: (0, 0),
+        }
+    }
+
+    /// Buffer index of the view's cell `(ix, iy)`.
+    #[inline]
+    pub(crate) fn index(&self, ix: usize, iy: usize) -> Option<usize> {
         if ix < self.width && iy < self.height {
-            Some(iy * self.width + ix)
+            let (px, py) = (
+                wrap(ix + self.ring.0, self.width),
+                wrap(iy + self.ring.1, self.height),
+            );
+            Some(py * self.width + px)
         } else {
             None
         }
     }
 
+    /// Whether the view is a plain row-major grid at global index `(0, 0)`.
+    #[inline(always)]
+    pub(crate) fn is_fixed(&self) -> bool {
+        self.window == (0, 0)
+    }
+
     /// The cell containing world point `(x, y)`.
     pub(crate) fn cell_of(&self, x: f32, y: f32) -> Option<(usize, usize)> {
+        if !self.is_fixed() {
+            return self.cell_of_window(x, y);
+        }
         let g = &self.geometry;
         let fx = (x - g.origin_x) / g.cell_size;
         let fy = (y - g.origin_y) / g.cell_size;
@@ -169,8 +219,42 @@ impl Layout {
         }
     }
 
+    /// [`Layout::cell_of`] for a view away from global `(0, 0)`: the global
+    /// cell by a floor, then the window's.
+    fn cell_of_window(&self, x: f32, y: f32) -> Option<(usize, usize)> {
+        let g = &self.geometry;
+        let fx = libm::floorf((x - g.origin_x) / g.cell_size);
+        let fy = libm::floorf((y - g.origin_y) / g.cell_size);
+        // NaN fails the range test; within it the casts are exact.
+        let lim = 2.0 * MAX_COORDINATE_CELLS;
+        if !(fx.abs() <= lim && fy.abs() <= lim) {
+            return None;
+        }
+        let ix = (fx as i32).checked_sub(self.window.0)?;
+        let iy = (fy as i32).checked_sub(self.window.1)?;
+        let (ix, iy) = (usize::try_from(ix).ok()?, usize::try_from(iy).ok()?);
+        self.index(ix, iy).map(|_| (ix, iy))
+    }
+
     fn same_as(&self, other: &Layout) -> bool {
-        self.width == other.width && self.height == other.height && self.geometry == other.geometry
+        self.width == other.width
+            && self.height == other.height
+            && self.geometry == other.geometry
+            && self.window == other.window
+    }
+
+    /// The view's own place in the world: the lattice's geometry moved to
+    /// the window's lower-left corner (the lattice itself for a fixed grid).
+    pub(crate) fn window_geometry(&self) -> Geometry {
+        let g = self.geometry;
+        if self.is_fixed() {
+            return g;
+        }
+        Geometry {
+            cell_size: g.cell_size,
+            origin_x: g.origin_x + self.window.0 as f32 * g.cell_size,
+            origin_y: g.origin_y + self.window.1 as f32 * g.cell_size,
+        }
     }
 
     /// A stored cell as every read sees it: held in the clamp (NaN as
@@ -190,9 +274,15 @@ impl Layout {
     pub(crate) fn in_range(&self) -> bool {
         let g = &self.geometry;
         let reach = MAX_COORDINATE_CELLS * g.cell_size;
-        let far_x = g.origin_x + self.width as f32 * g.cell_size;
-        let far_y = g.origin_y + self.height as f32 * g.cell_size;
-        far_x.abs() <= reach && far_y.abs() <= reach
+        let (wx, wy) = (self.window.0 as f32, self.window.1 as f32);
+        let near_x = g.origin_x + wx * g.cell_size;
+        let near_y = g.origin_y + wy * g.cell_size;
+        let far_x = g.origin_x + (wx + self.width as f32) * g.cell_size;
+        let far_y = g.origin_y + (wy + self.height as f32) * g.cell_size;
+        near_x.abs() <= reach
+            && near_y.abs() <= reach
+            && far_x.abs() <= reach
+            && far_y.abs() <= reach
     }
 }
 
@@ -334,12 +424,7 @@ impl<const W: usize, const H: usize, C: Cell> Grid<W, H, C> {
     }
 
     fn layout(&self) -> Layout {
-        Layout {
-            width: W,
-            height: H,
-            geometry: self.geometry,
-            clamp: self.clamp,
-        }
+        Layout::fixed(W, H, self.geometry, self.clamp)
     }
 
     /// See [`GridView::geometry`].
@@ -475,6 +560,11 @@ impl<C: Cell> AsGridMut<C> for GridViewMut<'_, C> {
 }
 
 impl<'a, C: Cell> GridView<'a, C> {
+    /// A ring-addressed view (see [`GridViewMut::ring`]).
+    pub(crate) fn ring(cells: &'a [C], layout: Layout) -> Self {
+        GridView { layout, cells }
+    }
+
     /// A view of a row-major buffer of probability `cells`, `width` per row.
     ///
     /// # Errors
@@ -501,9 +591,10 @@ impl<'a, C: Cell> GridView<'a, C> {
         self.layout.height
     }
 
-    /// The map's place in the world.
+    /// The map's place in the world: for a rolling map's view
+    /// ([`crate::RollingGrid::view`]), the window's lower-left corner.
     pub fn geometry(&self) -> Geometry {
-        self.layout.geometry
+        self.layout.window_geometry()
     }
 
     /// The bounds cells are kept in.
@@ -556,9 +647,12 @@ impl<'a, C: Cell> GridView<'a, C> {
     pub fn cell_center(&self, ix: usize, iy: usize) -> Option<(f32, f32)> {
         self.layout.index(ix, iy)?;
         let g = &self.layout.geometry;
+        let (wx, wy) = self.layout.window;
+        // Global indices (within 2^17 of zero): exact in f32.
+        let (gx, gy) = (ix as f32 + wx as f32, iy as f32 + wy as f32);
         Some((
-            g.origin_x + (ix as f32 + 0.5) * g.cell_size,
-            g.origin_y + (iy as f32 + 0.5) * g.cell_size,
+            g.origin_x + (gx + 0.5) * g.cell_size,
+            g.origin_y + (gy + 0.5) * g.cell_size,
         ))
     }
 
@@ -569,7 +663,10 @@ impl<'a, C: Cell> GridView<'a, C> {
     }
 
     /// The stored cells: each cell's occupancy probability, row-major,
-    /// `width · height` values, 0.5 unknown. Cells the crate wrote are always
+    /// `width · height` values, 0.5 unknown. A rolling map's view holds them
+    /// in ring order (global cell `(gx, gy)` at `(gy mod H)·W + gx mod W`):
+    /// use [`GridView::iter`] or [`GridView::probability`] for the window's
+    /// order. Cells the crate wrote are always
     /// inside the clamp; a buffer handed in by other code is shown as it is
     /// (use [`GridView::iter`] or [`GridView::probability`] for values held
     /// in the bounds).
@@ -585,14 +682,15 @@ impl<'a, C: Cell> GridView<'a, C> {
 
     fn into_iter_cells(self) -> impl Iterator<Item = (usize, usize, f32)> + 'a {
         let layout = self.layout;
-        // Widths are at least 1 (checked when the view was made); a
-        // `NonZeroUsize` divisor has no divide-by-zero panic path, even when
-        // the iterator is stored and called later.
-        let w = core::num::NonZeroUsize::new(layout.width).unwrap_or(core::num::NonZeroUsize::MIN);
-        self.cells
-            .iter()
-            .enumerate()
-            .map(move |(i, &c)| (i % w, i / w, layout.read(c)))
+        let cells = self.cells;
+        // In the view's order (row by row from its cell (0, 0)), whatever
+        // the ring offset: two compares and a multiply-add per cell.
+        (0..layout.height).flat_map(move |iy| {
+            (0..layout.width).map(move |ix| {
+                let c = layout.index(ix, iy).and_then(|i| cells.get(i));
+                (ix, iy, c.map_or(0.5, |&c| layout.read(c)))
+            })
+        })
     }
 
     /// Counts of occupied (`p >= occupied_at`), free (`p <= free_at`) and
@@ -649,12 +747,7 @@ impl<'a, C: Cell> GridViewMut<'a, C> {
     ) -> Self {
         let () = Grid::<W, H>::CHECK;
         GridViewMut {
-            layout: Layout {
-                width: W,
-                height: H,
-                geometry,
-                clamp,
-            },
+            layout: Layout::fixed(W, H, geometry, clamp),
             cells: rows.as_flattened_mut(),
         }
     }
@@ -690,6 +783,13 @@ impl<'a, C: Cell> GridViewMut<'a, C> {
         self.cells
     }
 
+    /// A ring-addressed view of `cells` (see [`crate::rolling`]); the caller
+    /// keeps `layout.ring == layout.window mod (width, height)` and
+    /// `cells.len() == width · height`.
+    pub(crate) fn ring(cells: &'a mut [C], layout: Layout) -> Self {
+        GridViewMut { layout, cells }
+    }
+
     /// Forget everything: every cell back to 0.5. O(W·H) stores.
     pub fn clear(&mut self) {
         self.cells.fill(C::UNKNOWN);
@@ -711,12 +811,7 @@ fn checked_layout(
         && (1..=MAX_DIMENSION).contains(&height)
         && width.checked_mul(height) == Some(len);
     if ok {
-        Ok(Layout {
-            width,
-            height,
-            geometry,
-            clamp,
-        })
+        Ok(Layout::fixed(width, height, geometry, clamp))
     } else {
         Err(Error::InvalidDimensions)
     }

@@ -121,6 +121,7 @@ pub mod pattern;
 pub mod pose;
 pub mod quality;
 pub mod rig;
+pub mod rolling;
 pub mod ros;
 pub mod scan;
 pub mod update;
@@ -141,6 +142,7 @@ pub use pattern::{
 };
 pub use pose::Pose;
 pub use rig::{RC_TANK_MOUNTS, Rig, RigUpdate};
+pub use rolling::{MAX_ROLLING_DIMENSION, RollingGrid};
 pub use scan::ScanUpdate;
 pub use update::{Outcome, Update};
 

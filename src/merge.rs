@@ -95,11 +95,26 @@ impl<C: Cell> GridViewMut<'_, C> {
         }
         let clamp = layout.clamp;
         let theirs = *window.layout();
+        let src = window.cells();
         let cells = self.cells_mut();
-        for (wy, src) in window.cells().chunks_exact(window.width()).enumerate() {
-            let start = (offset_y + wy) * layout.width + offset_x;
-            if let Some(dst) = cells.get_mut(start..start + src.len()) {
-                for (cell, &q) in dst.iter_mut().zip(src) {
+        if layout.is_fixed() && theirs.is_fixed() {
+            for (wy, src) in src.chunks_exact(window.width()).enumerate() {
+                let start = (offset_y + wy) * layout.width + offset_x;
+                if let Some(dst) = cells.get_mut(start..start + src.len()) {
+                    for (cell, &q) in dst.iter_mut().zip(src) {
+                        fuse_into(cell, theirs.read(q), &clamp);
+                    }
+                }
+            }
+            return Ok(());
+        }
+        // A ring-addressed map on either side (a rolling window): cell by
+        // cell through the layouts' indices, in the views' order.
+        for wy in 0..theirs.height {
+            for wx in 0..theirs.width {
+                let q = theirs.index(wx, wy).and_then(|i| src.get(i));
+                let to = layout.index(offset_x + wx, offset_y + wy);
+                if let (Some(&q), Some(cell)) = (q, to.and_then(|i| cells.get_mut(i))) {
                     fuse_into(cell, theirs.read(q), &clamp);
                 }
             }

@@ -244,17 +244,17 @@ pub fn assess<C: crate::Cell, G: AsGrid<C> + ?Sized>(
     if truth.len() != cells.len() {
         return Err(Error::InvalidDimensions);
     }
-    let layout = *map.layout();
     let (lo, hi) = (
         f64::from(Clamp::PAPER.lower()),
         f64::from(Clamp::PAPER.upper()),
     );
     let mut q = Quality::default();
-    for (&stored, &t) in cells.iter().zip(truth) {
+    // In the view's order (row by row), which is the buffer's for a fixed
+    // grid and the window's for a rolling map.
+    for ((_, _, p), &t) in map.iter().zip(truth) {
         if t == Truth::Ignored {
             continue;
         }
-        let p = layout.read(stored);
         let occupied = t == Truth::Occupied;
         match (occupied, p >= occupied_at, p <= free_at) {
             (false, true, _) => q.free_as_occupied += 1,

@@ -184,14 +184,20 @@ pub(super) fn apply_axis<C: Cell>(
     let (scan, first, last) = Scan::new(pattern, &layout, sensor, rotation, &bands);
     let (run_len, line_len) = (scan.run.len, scan.line.len);
     let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    // Global index of the map's first cell on each axis, and its ring slot
+    // (all 0 for a fixed grid; see `Layout`).
+    let (run_lo, line_lo) = (scan.run.lo, scan.line.lo);
+    let (run_ring, line_ring) = (scan.run.ring, scan.line.ring);
     let cells = grid.cells_mut();
 
     for line in first..=last {
         let Some((lo, hi)) = scan.run_range(line) else {
             continue;
         };
-        let (a, b) = if line >= 0 && line < line_len {
-            (lo.max(0), hi.min(run_len - 1))
+        // The line and runs in the map's own indices.
+        let l = line - line_lo;
+        let (a, b) = if l >= 0 && l < line_len {
+            (lo.max(run_lo), hi.min(run_lo + run_len - 1))
         } else {
             (hi + 1, hi)
         };
@@ -205,25 +211,74 @@ pub(super) fn apply_axis<C: Cell>(
         if a > b {
             continue;
         }
-        // On the map: line, a and b are non-negative.
-        let row = (line as usize).wrapping_mul(line_stride as usize);
-        let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
-        let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
-        let Some(span) = cells.get_mut(begin..=end) else {
-            continue;
-        };
+        // On the map: the line and the run's cells are in 0..len; their
+        // slots in the buffer's ring are one subtraction away.
         let first_cell = scan.at(line, a);
-        // One loop for rows (stride 1) and columns (stride the width): a
-        // second copy for rows saves about 1 % of the instructions and costs
-        // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
-        // compiler so, which removes step_by's panic on 0.
-        update.updated += scan.fuse_run(
-            span.iter_mut().step_by((run_stride as usize).max(1)),
+        let pl = ring_slot(l, line_ring, line_len);
+        let pa = ring_slot(a - run_lo, run_ring, run_len);
+        let row = (pl as usize).wrapping_mul(line_stride as usize);
+        // Cells a..=b are the slots pa..=pa + (b − a): past the ring's end
+        // (only on a rolling map) the rest starts over at slot 0.
+        let n = b - a;
+        let wraps = pa + n >= run_len;
+        let end_slot = if wraps { run_len - 1 } else { pa + n };
+        update.updated += fuse_span(
+            &scan,
+            cells,
+            (row, run_stride),
+            (pa, end_slot),
             first_cell,
             &clamp,
         );
+        if wraps {
+            let k = run_len - pa;
+            update.updated += fuse_span(
+                &scan,
+                cells,
+                (row, run_stride),
+                (0, n - k),
+                scan.at(line, a + k),
+                &clamp,
+            );
+        }
     }
     update
+}
+
+/// The ring slot of index `i` (in `0..len`) of a map whose first cell
+/// sits at slot `ring` (in `0..len`): `(i + ring) mod len`.
+#[inline(always)]
+fn ring_slot(i: i32, ring: i32, len: i32) -> i32 {
+    let s = i + ring;
+    if s >= len { s - len } else { s }
+}
+
+/// Fuse the cells at slots `a..=b` (`stride` apart) of the line starting at
+/// buffer index `row`, the first at fixed-point coordinates `first`; how
+/// many changed evidence. One span of [`Scan::fuse_run`].
+#[inline(always)]
+fn fuse_span<C: Cell>(
+    scan: &Scan<'_>,
+    cells: &mut [C],
+    (row, stride): (usize, i32),
+    (a, b): (i32, i32),
+    first: (i32, i32),
+    clamp: &Clamp,
+) -> usize {
+    let begin = row.wrapping_add((a as usize).wrapping_mul(stride as usize));
+    let end = row.wrapping_add((b as usize).wrapping_mul(stride as usize));
+    let Some(span) = cells.get_mut(begin..=end) else {
+        return 0;
+    };
+    // One loop for rows (stride 1) and columns (stride the width): a
+    // second copy for rows saves about 1 % of the instructions and costs
+    // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+    // compiler so, which removes step_by's panic on 0.
+    scan.fuse_run(
+        span.iter_mut().step_by((stride as usize).max(1)),
+        first,
+        clamp,
+    )
 }
 
 /// [`apply_lattice`] for `lattice`: one copy for the diagonals and one for

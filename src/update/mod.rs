@@ -236,7 +236,9 @@ pub(crate) fn apply_rotated<C: Cell>(
 }
 
 /// The lattice direction [`apply_rotated`] scans this reading along, if
-/// any: on a host ([`LATTICE_RUNS`]) and a map at least 3 cells wide and
+/// any: on a host ([`LATTICE_RUNS`]) and a fixed map (not a rolling
+/// window's ring, which is scanned along the axes: same bits, see
+/// [`crate::rolling`]) at least 3 cells wide and
 /// high, for a heading more than 18.4° from both axes
 /// ([`LATTICE_SIN_COS`]), a cone thin enough ([`thin_enough_for_lattice`])
 /// and a reading whose scan it shortens by enough lines ([`lattice_scan`]).
@@ -248,6 +250,7 @@ fn use_lattice(
     reading: Reading,
 ) -> Option<Lattice> {
     if LATTICE_RUNS
+        && layout.is_fixed()
         && libm::fabsf(rotation.0 * rotation.1) >= LATTICE_SIN_COS
         && layout.width >= 3
         && layout.height >= 3

@@ -15,23 +15,30 @@ pub(super) struct Axis {
     /// Cells on this axis, and the index step in the cell buffer.
     pub(super) len: i32,
     pub(super) stride: i32,
-    /// Index of the cell under the sensor, and the fixed-point `(u, v)`
-    /// change from one cell to the next along this axis.
+    /// Global index (on the lattice of `origin`) of the map's first cell on
+    /// this axis, and that cell's place in the buffer's ring (both 0 for a
+    /// fixed grid; see `Layout`).
+    pub(super) lo: i32,
+    pub(super) ring: i32,
+    /// Global index of the cell under the sensor, and the fixed-point
+    /// `(u, v)` change from one cell to the next along this axis.
     pub(super) at_sensor: i32,
     pub(super) step: (i32, i32),
 }
 
 impl Axis {
-    /// The axis of a map edge at `origin` (cells of `cs`, `len` of them,
-    /// `stride` apart) for a sensor at `at` on it, with the fixed-point
-    /// `step` of one cell; the sensor's cell clamped to `slack` cells
-    /// around the map. Inlined: out of line, it (and the soft-float
+    /// The axis of a lattice whose cell 0 starts at `origin` (cells of
+    /// `cs`), on which the map holds `len` cells `stride` apart from global
+    /// index `lo` (at ring slot `ring`), for a sensor at `at` on it, with the
+    /// fixed-point `step` of one cell; the sensor's cell clamped to `slack`
+    /// cells around the map. Inlined: out of line, it (and the soft-float
     /// division it calls) would add its frame to the deepest stack.
     #[inline(always)]
     pub(super) fn new(
         origin: f32,
         at: f32,
         (len, stride): (i32, i32),
+        (lo, ring): (i32, i32),
         step: (f32, f32),
         (cs, slack): (f32, i32),
         table: &Table<'_>,
@@ -41,7 +48,13 @@ impl Axis {
             sensor: at,
             len,
             stride,
-            at_sensor: floor_index((at - origin) / cs, -slack - len, len + slack),
+            lo,
+            ring,
+            at_sensor: floor_index(
+                (at - origin) / cs,
+                lo - slack - len,
+                lo.wrapping_add(len + slack),
+            ),
             step: (table.fixed_point(step.0), table.fixed_point(step.1)),
         }
     }
@@ -209,8 +222,28 @@ pub(super) fn grid_axes(
     let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
     // `check_extent` holds both sides below 2^18 cells.
     let (w, h) = (layout.width as i32, layout.height as i32);
-    let x = Axis::new(x0, sensor.x, (w, 1), (cs * cos, -cs * sin), scale, table);
-    let y = Axis::new(y0, sensor.y, (h, w), (cs * sin, cs * cos), scale, table);
+    // A rolling map's window lies within 2^17 cells of zero, and its ring
+    // slots below its dimensions (`Layout`).
+    let (wx, wy) = layout.window;
+    let (rx, ry) = (layout.ring.0 as i32, layout.ring.1 as i32);
+    let x = Axis::new(
+        x0,
+        sensor.x,
+        (w, 1),
+        (wx, rx),
+        (cs * cos, -cs * sin),
+        scale,
+        table,
+    );
+    let y = Axis::new(
+        y0,
+        sensor.y,
+        (h, w),
+        (wy, ry),
+        (cs * sin, cs * cos),
+        scale,
+        table,
+    );
     let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
     let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
     let anchor = (
@@ -261,13 +294,13 @@ impl<'p> Scan<'p> {
         let to_cell = |c: f32| (c - line.origin) / cs - 0.5;
         let first = ceil_index(
             to_cell(line.sensor + e_lo - margin),
-            -slack,
-            line.len + slack + 1,
+            line.lo - slack,
+            line.lo + line.len + slack + 1,
         );
         let last = floor_index(
             to_cell(line.sensor + e_hi + margin),
-            -slack - 1,
-            line.len + slack,
+            line.lo - slack - 1,
+            line.lo + line.len + slack,
         );
         let inv_cs = 1.0 / cs;
         let d0 = line.origin + 0.5 * cs - line.sensor;
@@ -443,9 +476,9 @@ impl<'p> Scan<'p> {
     #[inline(always)]
     pub(super) fn run_range(&self, line: i32) -> Option<(i32, i32)> {
         let (lo, hi) = self.cuts.range(line as f32)?;
-        let len = self.run.len;
-        let first = ceil_index(lo, -self.slack, len + self.slack + 1);
-        let last = floor_index(hi, -self.slack - 1, len + self.slack);
+        let (len, at) = (self.run.len, self.run.lo);
+        let first = ceil_index(lo, at - self.slack, at + len + self.slack + 1);
+        let last = floor_index(hi, at - self.slack - 1, at + len + self.slack);
         (first <= last).then_some((first, last))
     }
 
