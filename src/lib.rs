@@ -120,6 +120,7 @@ pub mod merge;
 pub mod pattern;
 pub mod pose;
 pub mod quality;
+pub mod query;
 pub mod rig;
 pub mod rolling;
 pub mod ros;
