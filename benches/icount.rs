@@ -15,6 +15,7 @@
 //! | case | a cycle |
 //! |---|---|
 //! | `rig_cycles` | the RC-tank rig on the curve of `examples/rig_cycles.rs`, 10 cm, 128 × 128 |
+//! | `rolling10` | `rig_cycles` on a 128 × 128 `RollingGrid` that recentres on the robot before every cycle (recentre included) |
 //! | `rig10`, `rig5` | the RC-tank rig at the fixed pose of the criterion `rig_cycle` group, 512 × 512 |
 //! | `moving10`, `moving5` | the moving robot of `rig_cycle` (cycle `k` of the 1024-cycle table) |
 //! | `beam10_0` … `beam5_90` | one no-echo reading of the 1°, 10 m beam at 10 or 5 cm, heading 0, 15, 30, 37.5, 45, 60 or 90° |
@@ -36,7 +37,9 @@ use baselines::workload::{
     RIG_READINGS, SIDE, SONAR, THIN_HEADINGS, icount_cycle, moving_cycles, moving_mounts,
     rig_sensors, robot_pose, sensor_pose, sensors_at,
 };
-use cpm::{Clamp, FieldOfView, Geometry, GridViewMut, Pattern, Pose, Rig, pattern_capacity};
+use cpm::{
+    Clamp, FieldOfView, Geometry, GridViewMut, Pattern, Pose, Rig, RollingGrid, pattern_capacity,
+};
 
 /// Largest pattern of the cases (the 81.8 m beam at 10 cm, the 30 m beam at
 /// 5 cm, the sonar at 5 cm, the 10 m beam at 5 cm).
@@ -73,6 +76,7 @@ fn cases() -> Vec<Case> {
     };
     let mut v = vec![
         case("rig_cycles", 1000, ALL),
+        case("rolling10", 1000, &["cpm"]),
         case("rig10", 1000, TWO),
         case("rig5", 1000, TWO),
         case("moving10", MOVING_CYCLES, TWO),
@@ -170,6 +174,24 @@ fn rig(
         }
         _ => unreachable!(),
     }
+    touched
+}
+
+/// The `rig_cycles` workload on a rolling map that follows the robot:
+/// recentre (handing what leaves to a counter), then the rig cycle.
+fn rolling(cycles: usize) -> usize {
+    let p = pattern(&SONAR, 0.1);
+    let rig: Rig<'_, 8> = Rig::rc_tank(&*p);
+    let mut map: Box<RollingGrid<128, 128>> =
+        Box::new(RollingGrid::new(Geometry::new(0.1, 0.0, 0.0).unwrap()));
+    let mut touched = 0;
+    let mut left = 0usize;
+    for k in 0..cycles {
+        let (robot, readings) = icount_cycle(k);
+        map.recenter(robot.x, robot.y, |_, _, _| left += 1).unwrap();
+        touched += map.update_rig(&rig, robot, &readings).unwrap().updated;
+    }
+    std::hint::black_box(left);
     touched
 }
 
@@ -286,6 +308,7 @@ fn main() {
             cycles,
             icount_cycle,
         ),
+        "rolling10" => rolling(cycles),
         "rig10" | "rig5" => {
             let cs = if name == "rig10" { 0.1 } else { 0.05 };
             let robot = robot_pose(cs);
