@@ -5,6 +5,7 @@
 //! ```text
 //! cargo run --release --example firmware_host -- 64      # map side: 32, 64 or 128
 //! cargo run --release --example firmware_host -- 64 p8   # 1-byte cells
+//! cargo run --release --example firmware_host -- rolling  # the rolling script (64 x 64, 1-byte cells)
 //! ```
 
 use std::io::Write;
@@ -16,6 +17,27 @@ use std::process::ExitCode;
     reason = "the firmware uses more of the formatter than the host"
 )]
 mod script;
+
+#[path = "firmware/src/rolling.rs"]
+mod rolling;
+
+/// The rolling script (`examples/firmware/src/rolling.rs`) on a boxed
+/// 64 × 64 rolling map of 1-byte cells.
+fn run_rolling() -> Result<(), cpm::Error> {
+    let sop = script::Sop::new(&script::SONAR, script::CELL, 1)?;
+    let rig = rolling::rig(&sop).ok_or(cpm::Error::RigFull)?;
+    let mut map: Box<rolling::Rolling<cpm::P8>> = Box::new(cpm::RollingGrid::unplaced());
+    map.place(rolling::LATTICE, cpm::Clamp::PAPER);
+    let mut tally = rolling::Tally::default();
+    for k in 0..rolling::CYCLES {
+        rolling::step(&rig, &mut map, k, &mut tally);
+    }
+    let mut stdout = std::io::stdout().lock();
+    rolling::report(&tally, &map, &mut |b| {
+        stdout.write_all(b).expect("write to stdout");
+    });
+    Ok(())
+}
 
 fn run<const S: usize, C: cpm::Cell>() -> Result<(), cpm::Error> {
     // Boxed: the same all-zero statics the firmware has, on the heap.
@@ -37,6 +59,15 @@ fn run<const S: usize, C: cpm::Cell>() -> Result<(), cpm::Error> {
 fn main() -> ExitCode {
     let side = std::env::args().nth(1).and_then(|a| a.parse().ok());
     let cells = std::env::args().nth(2).unwrap_or_else(|| "f32".to_string());
+    if std::env::args().nth(1).as_deref() == Some("rolling") {
+        return match run_rolling() {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("rolling failed: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     let done = match (side, cells.as_str()) {
         (Some(32), "f32") => run::<32, f32>(),
         (Some(64), "f32") => run::<64, f32>(),

@@ -112,6 +112,29 @@ impl<const W: usize, const H: usize, C: Cell> RollingGrid<W, H, C> {
         }
     }
 
+    /// A map that is not placed on a lattice yet: every byte is zero, so a
+    /// `static` of it goes to `.bss` (RAM, no flash). [`RollingGrid::place`]
+    /// it at boot; until then updates fail with [`Error::CellSizeMismatch`],
+    /// recentres with the same error, and cells read 0.5.
+    pub const fn unplaced() -> Self {
+        let () = Self::CHECK;
+        RollingGrid {
+            geometry: Geometry::UNPLACED,
+            clamp: Clamp::NONE,
+            window: (0, 0),
+            cells: [[C::ZERO; W]; H],
+        }
+    }
+
+    /// Put the map on `lattice` with `clamp`, every cell unknown, the
+    /// window's lower-left cell at global `(0, 0)`: `W·H` stores.
+    pub fn place(&mut self, lattice: Geometry, clamp: Clamp) {
+        self.geometry = lattice;
+        self.clamp = clamp;
+        self.window = (0, 0);
+        self.cells.as_flattened_mut().fill(C::UNKNOWN);
+    }
+
     /// The lattice: cell size, and the corner of global cell `(0, 0)`.
     pub const fn lattice(&self) -> Geometry {
         self.geometry

@@ -167,8 +167,30 @@ pub(super) struct Walk {
     pub(super) e: i64,
 }
 
-/// [`apply_rotated`] with runs along the grid axis closer to the cone's.
+/// [`apply_rotated`] with runs along the grid axis closer to the cone's:
+/// [`apply_axis_on`] for a fixed grid or a rolling window's ring.
+#[inline(always)]
 pub(super) fn apply_axis<C: Cell>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+) -> Update {
+    if grid.layout().is_fixed() {
+        apply_axis_on::<C, false>(pattern, grid, sensor, rotation, reading)
+    } else {
+        apply_axis_on::<C, true>(pattern, grid, sensor, rotation, reading)
+    }
+}
+
+/// The axis scan's line loop. With `RING` (a rolling window, see
+/// [`crate::rolling`]) the map's first cell on each axis is at a global
+/// index and a ring slot, and a run that crosses the ring's seam is fused
+/// in two passes; without, the index arithmetic of a plain row-major grid.
+/// One source, two copies: the ring's per-line arithmetic in the fixed
+/// grid's loop cost x86 `rig_cycles` 48,279 instructions instead of 44,201.
+pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     pattern: &PatternRef<'_>,
     grid: &mut GridViewMut<'_, C>,
     sensor: &Pose,
@@ -186,12 +208,15 @@ pub(super) fn apply_axis<C: Cell>(
     let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
     // Global index of the map's first cell on each axis, and its ring slot
     // (all 0 for a fixed grid; see `Layout`).
-    let (run_lo, line_lo) = (scan.run.lo, scan.line.lo);
-    let (run_ring, line_ring) = (scan.run.ring, scan.line.ring);
+    let (run_lo, line_lo, run_ring, line_ring) = if RING {
+        (scan.run.lo, scan.line.lo, scan.run.ring, scan.line.ring)
+    } else {
+        (0, 0, 0, 0)
+    };
     let cells = grid.cells_mut();
 
     for line in first..=last {
-        let Some((lo, hi)) = scan.run_range(line) else {
+        let Some((lo, hi)) = scan.run_range::<RING>(line) else {
             continue;
         };
         // The line and runs in the map's own indices.
@@ -213,33 +238,45 @@ pub(super) fn apply_axis<C: Cell>(
         }
         // On the map: the line and the run's cells are in 0..len; their
         // slots in the buffer's ring are one subtraction away.
-        let first_cell = scan.at(line, a);
-        let pl = ring_slot(l, line_ring, line_len);
-        let pa = ring_slot(a - run_lo, run_ring, run_len);
+        let pl = if RING {
+            ring_slot(l, line_ring, line_len)
+        } else {
+            l
+        };
         let row = (pl as usize).wrapping_mul(line_stride as usize);
-        // Cells a..=b are the slots pa..=pa + (b − a): past the ring's end
-        // (only on a rolling map) the rest starts over at slot 0.
-        let n = b - a;
-        let wraps = pa + n >= run_len;
-        let end_slot = if wraps { run_len - 1 } else { pa + n };
-        update.updated += fuse_span(
-            &scan,
-            cells,
-            (row, run_stride),
-            (pa, end_slot),
-            first_cell,
-            &clamp,
-        );
-        if wraps {
-            let k = run_len - pa;
-            update.updated += fuse_span(
-                &scan,
-                cells,
-                (row, run_stride),
-                (0, n - k),
-                scan.at(line, a + k),
+        // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+        // (only on a rolling map) the rest starts over at slot 0: a second
+        // pass of the same loop, so that the run loop has one copy.
+        let (mut at, mut slot) = if RING {
+            (a, ring_slot(a - run_lo, run_ring, run_len))
+        } else {
+            (a, a)
+        };
+        loop {
+            let last_slot = if RING {
+                (slot + (b - at)).min(run_len - 1)
+            } else {
+                b
+            };
+            let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
+            let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+            let Some(span) = cells.get_mut(begin..=end) else {
+                break;
+            };
+            // One loop for rows (stride 1) and columns (stride the width): a
+            // second copy for rows saves about 1 % of the instructions and costs
+            // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+            // compiler so, which removes step_by's panic on 0.
+            update.updated += scan.fuse_run(
+                span.iter_mut().step_by((run_stride as usize).max(1)),
+                scan.at(line, at),
                 &clamp,
             );
+            at += last_slot - slot + 1;
+            if !RING || at > b {
+                break;
+            }
+            slot = 0;
         }
     }
     update
@@ -251,34 +288,6 @@ pub(super) fn apply_axis<C: Cell>(
 fn ring_slot(i: i32, ring: i32, len: i32) -> i32 {
     let s = i + ring;
     if s >= len { s - len } else { s }
-}
-
-/// Fuse the cells at slots `a..=b` (`stride` apart) of the line starting at
-/// buffer index `row`, the first at fixed-point coordinates `first`; how
-/// many changed evidence. One span of [`Scan::fuse_run`].
-#[inline(always)]
-fn fuse_span<C: Cell>(
-    scan: &Scan<'_>,
-    cells: &mut [C],
-    (row, stride): (usize, i32),
-    (a, b): (i32, i32),
-    first: (i32, i32),
-    clamp: &Clamp,
-) -> usize {
-    let begin = row.wrapping_add((a as usize).wrapping_mul(stride as usize));
-    let end = row.wrapping_add((b as usize).wrapping_mul(stride as usize));
-    let Some(span) = cells.get_mut(begin..=end) else {
-        return 0;
-    };
-    // One loop for rows (stride 1) and columns (stride the width): a
-    // second copy for rows saves about 1 % of the instructions and costs
-    // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
-    // compiler so, which removes step_by's panic on 0.
-    scan.fuse_run(
-        span.iter_mut().step_by((stride as usize).max(1)),
-        first,
-        clamp,
-    )
 }
 
 /// [`apply_lattice`] for `lattice`: one copy for the diagonals and one for
@@ -329,7 +338,7 @@ pub(super) fn apply_lattice<C: Cell, const KNIGHT: bool>(
     let cells = grid.cells_mut();
 
     for line in first..=last {
-        let Some((lo, hi)) = scan.run_range(line) else {
+        let Some((lo, hi)) = scan.run_range::<false>(line) else {
             continue;
         };
         // `line` is within `3·slack` lines of the map: no overflow.

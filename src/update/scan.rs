@@ -472,11 +472,12 @@ impl<'p> Scan<'p> {
     }
 
     /// The cells `[lo, hi]` to visit in line `line` (`None` if none),
-    /// clamped to `slack` cells around the map.
+    /// clamped to `slack` cells around the map (whose first cell is at
+    /// global index 0 unless `RING`).
     #[inline(always)]
-    pub(super) fn run_range(&self, line: i32) -> Option<(i32, i32)> {
+    pub(super) fn run_range<const RING: bool>(&self, line: i32) -> Option<(i32, i32)> {
         let (lo, hi) = self.cuts.range(line as f32)?;
-        let (len, at) = (self.run.len, self.run.lo);
+        let (len, at) = (self.run.len, if RING { self.run.lo } else { 0 });
         let first = ceil_index(lo, at - self.slack, at + len + self.slack + 1);
         let last = floor_index(hi, at - self.slack - 1, at + len + self.slack);
         (first <= last).then_some((first, last))
