@@ -259,10 +259,8 @@ impl<C: Cell> GridView<'_, C> {
         };
         for k in 0..=rings.min(reach) {
             // Every cell of ring k is at least (k − 1)·Cs from the point.
-            if let Some(b) = best {
-                if (k - 1) as f32 * cs > b.distance {
-                    break;
-                }
+            if best.is_some_and(|b| (k - 1) as f32 * cs > b.distance) {
+                break;
             }
             if k == 0 {
                 visit(ix, iy, &mut best);

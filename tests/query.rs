@@ -39,13 +39,12 @@ fn slab(p: (f64, f64), d: (f64, f64), i: f64, j: f64) -> Option<(f64, f64)> {
     (t1 > t0).then_some((t0, t1))
 }
 
+/// A crossed cell: where the ray enters it (cells), the cell, its probability.
+type Crossed = (f64, (usize, usize), f32);
+
 /// Brute force: every cell the ray crosses, in cell units, from the
 /// view's own probabilities.
-fn brute_cast(
-    map: &GridView<'_>,
-    from: Pose,
-    range: f32,
-) -> (Vec<(f64, (usize, usize), f32)>, f64) {
+fn brute_cast(map: &GridView<'_>, from: Pose) -> (Vec<Crossed>, f64) {
     let g = map.geometry();
     let p = (
         f64::from((from.x - g.origin_x()) / CS),
@@ -62,7 +61,6 @@ fn brute_cast(
         }
     }
     crossed.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let _ = range;
     // Where the ray leaves the map.
     let exit = [
         (0.0, map.width() as f64, p.0, d.0),
@@ -87,7 +85,7 @@ fn brute_cast(
 fn check_cast(map: &GridView<'_>, from: Pose, range: f32) -> Result<(), TestCaseError> {
     const EPS: f64 = 1e-3;
     let got: CastHit = map.cast(from, range, T).unwrap();
-    let (crossed, exit) = brute_cast(map, from, range);
+    let (crossed, exit) = brute_cast(map, from);
     let r = f64::from(range / CS);
     let first_occ = crossed
         .iter()

@@ -32,7 +32,7 @@
 // The footprint firmware runs only rig cycles and a merge, and leaves the
 // rest of the script and the instruction clock unused.
 #![cfg_attr(
-    any(feature = "baseline", feature = "footprint"),
+    any(feature = "baseline", feature = "footprint", feature = "rolling"),
     allow(dead_code, unused_imports)
 )]
 #![no_main]
@@ -43,6 +43,50 @@ mod script;
 
 #[cfg(feature = "footprint")]
 use footprint::run;
+#[cfg(feature = "rolling")]
+mod rolling;
+
+/// The rolling map of the `rolling` firmware: all-zero bytes, in `.bss`.
+#[cfg(feature = "rolling")]
+static ROLLING: Mutex<RefCell<rolling::Rolling<cpm::P8>>> =
+    Mutex::new(RefCell::new(cpm::RollingGrid::unplaced()));
+
+/// The rolling firmware (`--features rolling`): the rolling script of
+/// `rolling.rs` on a 64 × 64 map of 1-byte cells, its `result:` lines
+/// (compared with `firmware_host -- rolling`), and the instructions per
+/// cycle (recentre and rig cycle).
+#[cfg(feature = "rolling")]
+fn run(cs: critical_section::CriticalSection<'_>) -> bool {
+    let Ok(mut map) = ROLLING.borrow(cs).try_borrow_mut() else {
+        return false;
+    };
+    let Ok(sop) = cpm::PatternSlice::restore(&script::SPEC, &prebuilt::SOP_VALUES) else {
+        return false;
+    };
+    let Some(rig) = rolling::rig(&sop) else {
+        return false;
+    };
+    let Some(mut clock) = Clock::new() else {
+        return false;
+    };
+    map.place(rolling::LATTICE, cpm::Clamp::PAPER);
+    let mut tally = rolling::Tally::default();
+    let start = clock.now();
+    for k in 0..rolling::CYCLES {
+        rolling::step(&rig, &mut map, k, &mut tally);
+    }
+    let ticks = clock.since(start);
+    rolling::report(&tally, &map, &mut |b| out(b));
+    let mut line = Line::new();
+    out(line
+        .str("measure: instructions per rolling cycle mean ")
+        .dec64(clock.instructions(ticks) / rolling::CYCLES as u64)
+        .str(" over ")
+        .dec(rolling::CYCLES)
+        .str(" cycles (recentre + rig cycle)")
+        .end());
+    true
+}
 
 use core::cell::RefCell;
 #[cfg(target_arch = "arm")]
@@ -91,13 +135,13 @@ const PREBUILT: Option<&[f32]> = None;
 
 // Every static is all-zero bytes (an unplaced grid, an empty pattern, an
 // unborrowed RefCell), so each goes to .bss: RAM, no flash.
-#[cfg(not(any(feature = "baseline", feature = "footprint")))]
+#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
 static MAP: Mutex<RefCell<Map>> = Mutex::new(RefCell::new(Map::unplaced()));
-#[cfg(not(any(feature = "baseline", feature = "footprint")))]
+#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
 static TEAM: Mutex<RefCell<Map>> = Mutex::new(RefCell::new(Map::unplaced()));
-#[cfg(not(any(feature = "baseline", feature = "footprint")))]
+#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
 static WINDOW: Mutex<RefCell<Window>> = Mutex::new(RefCell::new(Window::unplaced()));
-#[cfg(not(any(feature = "baseline", feature = "footprint")))]
+#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
 static SOP: Mutex<RefCell<script::Sop>> = Mutex::new(RefCell::new(script::Sop::empty()));
 
 #[entry]
@@ -119,7 +163,7 @@ fn out(bytes: &[u8]) {
     }
 }
 
-#[cfg(not(any(feature = "baseline", feature = "footprint")))]
+#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
 fn run(cs: critical_section::CriticalSection<'_>) -> bool {
     let (Ok(mut sop), Ok(mut map), Ok(mut window), Ok(mut team)) = (
         SOP.borrow(cs).try_borrow_mut(),
@@ -263,7 +307,7 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
 }
 
 /// One rig cycle, not inlined so that its stack is its own frame and below.
-#[cfg(not(any(feature = "baseline", feature = "footprint")))]
+#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
 #[inline(never)]
 fn one_cycle(
     rig: &cpm::Rig<'_, 8>,
@@ -275,7 +319,7 @@ fn one_cycle(
 }
 
 /// One single-sensor reading, not inlined (as [`one_cycle`]).
-#[cfg(not(any(feature = "baseline", feature = "footprint")))]
+#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
 #[inline(never)]
 fn one_reading(sop: &script::Sop, map: &mut Window, sensor: cpm::Pose, reading: f32) -> bool {
     map.update(sop, sensor, reading).is_ok()

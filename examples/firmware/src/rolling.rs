@@ -32,7 +32,7 @@ pub fn cycle(k: usize) -> (Pose, [f32; 8]) {
     let zag = if zig < 20.0 { zig } else { 40.0 - zig };
     let x = 1.0 + k as f32 * 0.05 + jump;
     let y = 3.0 + zag * 0.05;
-    let theta = ((k * 37) % 628) as f32 * 0.01 - 3.14;
+    let theta = ((k * 37) % 600) as f32 * 0.01 - 3.0;
     let readings = core::array::from_fn(|s| 0.45 + ((k * 7 + s * 3) % 16) as f32 * 0.1);
     (Pose::new(x, y, theta), readings)
 }
@@ -106,9 +106,11 @@ pub fn report<C: Cell>(t: &Tally, map: &Rolling<C>, out: &mut impl FnMut(&[u8]))
         .str(" cells of ")
         .dec(C::BYTES)
         .str(" B, window at ")
-        .dec(ox as usize)
+        .str(if ox < 0 { "-" } else { "" })
+        .dec(ox.unsigned_abs() as usize)
         .str(",")
-        .dec(oy as usize)
+        .str(if oy < 0 { "-" } else { "" })
+        .dec(oy.unsigned_abs() as usize)
         .end());
     out(line
         .str("result: rolling cycles ok ")
