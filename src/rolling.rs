@@ -86,8 +86,8 @@ pub struct RollingGrid<const W: usize, const H: usize, C: Cell = f32> {
 
 impl<const W: usize, const H: usize, C: Cell> RollingGrid<W, H, C> {
     const CHECK: () = assert!(
-        W > 0 && H > 0 && W <= MAX_ROLLING_DIMENSION && H <= MAX_ROLLING_DIMENSION,
-        "rolling grid dimensions must be in 1..=MAX_ROLLING_DIMENSION"
+        W >= 2 && H >= 2 && W <= MAX_ROLLING_DIMENSION && H <= MAX_ROLLING_DIMENSION,
+        "rolling grid dimensions must be in 2..=MAX_ROLLING_DIMENSION"
     );
 
     /// An unknown map (every cell 0.5) with the paper's clamp on the
@@ -95,8 +95,8 @@ impl<const W: usize, const H: usize, C: Cell> RollingGrid<W, H, C> {
     /// the window's lower-left cell at global `(0, 0)`. Call
     /// [`RollingGrid::recenter`] with the robot's first pose.
     ///
-    /// Fails to compile for `W` or `H` of 0 or above
-    /// [`MAX_ROLLING_DIMENSION`].
+    /// Fails to compile for `W` or `H` below 2 (the update tells a scan's
+    /// axis by its buffer stride) or above [`MAX_ROLLING_DIMENSION`].
     pub const fn new(lattice: Geometry) -> Self {
         Self::with_clamp(lattice, Clamp::PAPER)
     }

@@ -177,7 +177,7 @@ pub(super) fn apply_axis<C: Cell>(
     rotation: (f32, f32),
     reading: Reading,
 ) -> Update {
-    if grid.layout().is_fixed() {
+    if FIXED_GRID_COPY && grid.layout().is_fixed() {
         apply_axis_on::<C, false>(pattern, grid, sensor, rotation, reading)
     } else {
         apply_axis_on::<C, true>(pattern, grid, sensor, rotation, reading)
@@ -188,8 +188,7 @@ pub(super) fn apply_axis<C: Cell>(
 /// [`crate::rolling`]) the map's first cell on each axis is at a global
 /// index and a ring slot, and a run that crosses the ring's seam is fused
 /// in two passes; without, the index arithmetic of a plain row-major grid.
-/// One source, two copies: the ring's per-line arithmetic in the fixed
-/// grid's loop cost x86 `rig_cycles` 48,279 instructions instead of 44,201.
+/// One source, two copies on hosts ([`FIXED_GRID_COPY`]).
 pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     pattern: &PatternRef<'_>,
     grid: &mut GridViewMut<'_, C>,
@@ -203,20 +202,26 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     };
     let layout = *grid.layout();
     let clamp = layout.clamp;
-    let (scan, first, last) = Scan::new(pattern, &layout, sensor, rotation, &bands);
+    let (scan, first, last) = Scan::new::<RING>(pattern, &layout, sensor, rotation, &bands);
     let (run_len, line_len) = (scan.run.len, scan.line.len);
     let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
     // Global index of the map's first cell on each axis, and its ring slot
     // (all 0 for a fixed grid; see `Layout`).
-    let (run_lo, line_lo, run_ring, line_ring) = if RING {
-        (scan.run.lo, scan.line.lo, scan.run.ring, scan.line.ring)
+    // Runs along x step 1 cell in the buffer; along y, the width (at least
+    // 2 on a rolling map, see `RollingGrid`).
+    let along_x = run_stride == 1;
+    let ((run_lo, line_lo), (run_ring, line_ring)) = if RING {
+        (
+            axis_offsets(&layout, along_x),
+            ring_offsets(&layout, along_x),
+        )
     } else {
-        (0, 0, 0, 0)
+        ((0, 0), (0, 0))
     };
     let cells = grid.cells_mut();
 
     for line in first..=last {
-        let Some((lo, hi)) = scan.run_range::<RING>(line) else {
+        let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
             continue;
         };
         // The line and runs in the map's own indices.
@@ -338,7 +343,7 @@ pub(super) fn apply_lattice<C: Cell, const KNIGHT: bool>(
     let cells = grid.cells_mut();
 
     for line in first..=last {
-        let Some((lo, hi)) = scan.run_range::<false>(line) else {
+        let Some((lo, hi)) = scan.run_range::<false>(line, 0) else {
             continue;
         };
         // `line` is within `3·slack` lines of the map: no overflow.

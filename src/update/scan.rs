@@ -15,11 +15,6 @@ pub(super) struct Axis {
     /// Cells on this axis, and the index step in the cell buffer.
     pub(super) len: i32,
     pub(super) stride: i32,
-    /// Global index (on the lattice of `origin`) of the map's first cell on
-    /// this axis, and that cell's place in the buffer's ring (both 0 for a
-    /// fixed grid; see `Layout`).
-    pub(super) lo: i32,
-    pub(super) ring: i32,
     /// Global index of the cell under the sensor, and the fixed-point
     /// `(u, v)` change from one cell to the next along this axis.
     pub(super) at_sensor: i32,
@@ -29,16 +24,18 @@ pub(super) struct Axis {
 impl Axis {
     /// The axis of a lattice whose cell 0 starts at `origin` (cells of
     /// `cs`), on which the map holds `len` cells `stride` apart from global
-    /// index `lo` (at ring slot `ring`), for a sensor at `at` on it, with the
-    /// fixed-point `step` of one cell; the sensor's cell clamped to `slack`
-    /// cells around the map. Inlined: out of line, it (and the soft-float
+    /// index `lo` (0 for a fixed grid; see `Layout`), for a sensor at `at`
+    /// on it, with the fixed-point `step` of one cell; the sensor's cell
+    /// clamped to `slack` cells around the map. The map's offsets are not
+    /// kept here: a larger `Scan` cost the x86 rig cycle about 1.5 % more
+    /// instructions in the per-cell loop. Inlined: out of line, it (and the soft-float
     /// division it calls) would add its frame to the deepest stack.
     #[inline(always)]
     pub(super) fn new(
         origin: f32,
         at: f32,
         (len, stride): (i32, i32),
-        (lo, ring): (i32, i32),
+        lo: i32,
         step: (f32, f32),
         (cs, slack): (f32, i32),
         table: &Table<'_>,
@@ -48,8 +45,6 @@ impl Axis {
             sensor: at,
             len,
             stride,
-            lo,
-            ring,
             at_sensor: floor_index(
                 (at - origin) / cs,
                 lo - slack - len,
@@ -207,11 +202,29 @@ impl Clip {
     }
 }
 
+/// The global index of the map's first cell along the runs and along the
+/// lines of a scan along x (`along_x`) or y: `(run, line)`, `(0, 0)` for a
+/// fixed grid.
+#[inline(always)]
+pub(super) fn axis_offsets(layout: &Layout, along_x: bool) -> (i32, i32) {
+    let (wx, wy) = layout.window;
+    if along_x { (wx, wy) } else { (wy, wx) }
+}
+
+/// The ring slots of the map's first cell along the runs and the lines, as
+/// [`axis_offsets`].
+#[inline(always)]
+pub(super) fn ring_offsets(layout: &Layout, along_x: bool) -> (i32, i32) {
+    // Below the map's dimensions (`Layout`): exact casts.
+    let (rx, ry) = (layout.ring.0 as i32, layout.ring.1 as i32);
+    if along_x { (rx, ry) } else { (ry, rx) }
+}
+
 /// The grid's x and y axes for a sensor at `sensor` heading `(sin, cos)`
 /// (see [`Axis::new`]), and the fixed-point sensor-frame coordinates of
 /// the centre of the cell under the sensor (the anchor of [`Scan::at`]).
 #[inline(always)]
-pub(super) fn grid_axes(
+pub(super) fn grid_axes<const RING: bool>(
     layout: &Layout,
     sensor: &Pose,
     (sin, cos): (f32, f32),
@@ -222,28 +235,19 @@ pub(super) fn grid_axes(
     let (x0, y0) = (layout.geometry.origin_x(), layout.geometry.origin_y());
     // `check_extent` holds both sides below 2^18 cells.
     let (w, h) = (layout.width as i32, layout.height as i32);
-    // A rolling map's window lies within 2^17 cells of zero, and its ring
-    // slots below its dimensions (`Layout`).
-    let (wx, wy) = layout.window;
-    let (rx, ry) = (layout.ring.0 as i32, layout.ring.1 as i32);
+    // A rolling map's window lies within 2^17 cells of zero (`Layout`); a
+    // fixed grid's is (0, 0), and the compiler is told so.
+    let (wx, wy) = if RING { layout.window } else { (0, 0) };
     let x = Axis::new(
         x0,
         sensor.x,
         (w, 1),
-        (wx, rx),
+        wx,
         (cs * cos, -cs * sin),
         scale,
         table,
     );
-    let y = Axis::new(
-        y0,
-        sensor.y,
-        (h, w),
-        (wy, ry),
-        (cs * sin, cs * cos),
-        scale,
-        table,
-    );
+    let y = Axis::new(y0, sensor.y, (h, w), wy, (cs * sin, cs * cos), scale, table);
     let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
     let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
     let anchor = (
@@ -256,7 +260,7 @@ pub(super) fn grid_axes(
 impl<'p> Scan<'p> {
     /// The scan and its range of lines.
     #[inline(always)]
-    pub(super) fn new(
+    pub(super) fn new<const RING: bool>(
         pattern: &PatternRef<'p>,
         layout: &Layout,
         sensor: &Pose,
@@ -289,18 +293,27 @@ impl<'p> Scan<'p> {
         let table = pattern.table();
         // No closures here: LLVM outlines them, and their frames (and the
         // soft-float calls below them) add to the deepest stack.
-        let (x, y, anchor) = grid_axes(layout, sensor, (sin, cos), (cs, slack), &table);
+        let (x, y, anchor) = grid_axes::<RING>(layout, sensor, (sin, cos), (cs, slack), &table);
         let (run, line) = if along_x { (x, y) } else { (y, x) };
+        // With `RING` (a rolling window) the lines are global indices from
+        // the window's; otherwise from 0, which the compiler then knows:
+        // the fixed grid's line bounds shifted by an unknown 0 cost the x86
+        // rig cycle 532 instructions (1.2 %).
+        let line_lo = if RING {
+            axis_offsets(layout, along_x).1
+        } else {
+            0
+        };
         let to_cell = |c: f32| (c - line.origin) / cs - 0.5;
         let first = ceil_index(
             to_cell(line.sensor + e_lo - margin),
-            line.lo - slack,
-            line.lo + line.len + slack + 1,
+            line_lo - slack,
+            line_lo + line.len + slack + 1,
         );
         let last = floor_index(
             to_cell(line.sensor + e_hi + margin),
-            line.lo - slack - 1,
-            line.lo + line.len + slack,
+            line_lo - slack - 1,
+            line_lo + line.len + slack,
         );
         let inv_cs = 1.0 / cs;
         let d0 = line.origin + 0.5 * cs - line.sensor;
@@ -373,7 +386,7 @@ impl<'p> Scan<'p> {
         let slack = fmin((support + margin) / cs + 2.0, 1.0e7) as i32;
         let table = pattern.table();
         let (w, ht) = (layout.width as i32, layout.height as i32);
-        let (x, y, anchor) = grid_axes(layout, sensor, (sin, cos), (cs, slack), &table);
+        let (x, y, anchor) = grid_axes::<false>(layout, sensor, (sin, cos), (cs, slack), &table);
         let Lattice { d, e, .. } = lattice;
         // The runs' length on the map: the run index counts the cells of x
         // (e along y) or of y (e along x).
@@ -473,11 +486,11 @@ impl<'p> Scan<'p> {
 
     /// The cells `[lo, hi]` to visit in line `line` (`None` if none),
     /// clamped to `slack` cells around the map (whose first cell is at
-    /// global index 0 unless `RING`).
+    /// global index 0, or `run_lo` with `RING`).
     #[inline(always)]
-    pub(super) fn run_range<const RING: bool>(&self, line: i32) -> Option<(i32, i32)> {
+    pub(super) fn run_range<const RING: bool>(&self, line: i32, run_lo: i32) -> Option<(i32, i32)> {
         let (lo, hi) = self.cuts.range(line as f32)?;
-        let (len, at) = (self.run.len, if RING { self.run.lo } else { 0 });
+        let (len, at) = (self.run.len, if RING { run_lo } else { 0 });
         let first = ceil_index(lo, at - self.slack, at + len + self.slack + 1);
         let last = floor_index(hi, at - self.slack - 1, at + len + self.slack);
         (first <= last).then_some((first, last))
@@ -510,7 +523,7 @@ impl<'p> Scan<'p> {
         if let Some(lattice) = use_lattice(pattern, layout, rotation, reading) {
             Self::new_lattice(pattern, layout, sensor, rotation, &bands, lattice)
         } else {
-            Self::new(pattern, layout, sensor, rotation, &bands)
+            Self::new::<false>(pattern, layout, sensor, rotation, &bands)
         }
     }
 

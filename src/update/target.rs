@@ -1,7 +1,8 @@
 //! The target-specific choices of the update, in one place: which run
 //! bounds a line takes ([`Cuts`]), whether thin cones may be scanned along
-//! lattice directions ([`LATTICE_RUNS`]), and how the run loop forms a
-//! cell's `Dc²` ([`DIRECT_D2`]). The skip of cells stored on a bound is
+//! lattice directions ([`LATTICE_RUNS`]), whether a fixed grid has its own
+//! copy of the axis line loop ([`FIXED_GRID_COPY`]), and how the run loop
+//! forms a cell's `Dc²` ([`DIRECT_D2`]). The skip of cells stored on a bound is
 //! [`crate::bayes::SKIP_BOUND_CELLS`], beside the Bayes rule it skips; the
 //! float-to-index conversions are in `float`. Each choice is measured where
 //! it is made; every target stores the same bits.
@@ -48,3 +49,13 @@ pub(super) const DIRECT_D2: bool = cfg!(any(
     all(target_arch = "arm", target_has_atomic = "32"),
     all(target_arch = "riscv32", target_feature = "m")
 ));
+
+/// Whether a fixed grid's axis scan has a copy of the line loop of its own
+/// (`apply_axis_on::<C, false>`, the plain row-major arithmetic), beside
+/// the rolling window's (global and ring offsets, a run split at the
+/// ring's seam): on hosted targets, where the ring arithmetic in the one
+/// loop took x86 `rig_cycles` from 44,201 to 48,279 instructions. Not on
+/// microcontrollers, where the second copy took the Cortex-M0 footprint's
+/// update + rig + merge from 11,864 to 17,312 bytes of flash, over its
+/// 12,288-byte goal: there fixed grids run the ring loop with zero offsets.
+pub(super) const FIXED_GRID_COPY: bool = !cfg!(target_os = "none");

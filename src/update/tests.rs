@@ -410,7 +410,7 @@ fn visited<C: Cell>(
     let (scan, first, last) = Scan::as_applied(pattern, grid.layout(), sensor, reading);
     let mut n = 0;
     for line in first..=last {
-        if let Some((lo, hi)) = scan.run_range::<false>(line) {
+        if let Some((lo, hi)) = scan.run_range::<false>(line, 0) {
             let (a, b) = scan.on_map(line);
             let (a, b) = (lo.max(a), hi.min(b));
             n += usize::try_from(b - a + 1).unwrap_or(0);
@@ -488,7 +488,7 @@ fn lattice_scans_cross_fewer_lines() {
         let lines = |(scan, first, last): (Scan<'_>, i32, i32)| {
             (first..=last)
                 .filter(|&l| {
-                    scan.run_range::<false>(l).is_some_and(|(lo, hi)| {
+                    scan.run_range::<false>(l, 0).is_some_and(|(lo, hi)| {
                         let (a, b) = scan.on_map(l);
                         lo.max(a) <= hi.min(b)
                     })
@@ -507,7 +507,7 @@ fn lattice_scans_cross_fewer_lines() {
             };
             let sensor = Pose::new(at + 0.013, 0.12 + 2.0 * cs + 0.007, deg.to_radians());
             let rot = sincos(sensor.theta);
-            let axis = lines(Scan::new(&pr, grid.layout(), &sensor, rot, &bands));
+            let axis = lines(Scan::new::<false>(&pr, grid.layout(), &sensor, rot, &bands));
             let lattice = use_lattice(&pr, grid.layout(), rot, Reading::NoEcho);
             let (along, kind) = match lattice {
                 Some(l) => (
