@@ -53,9 +53,14 @@ pub(super) const DIRECT_D2: bool = cfg!(any(
 /// Whether a fixed grid's axis scan has a copy of the line loop of its own
 /// (`apply_axis_on::<C, false>`, the plain row-major arithmetic), beside
 /// the rolling window's (global and ring offsets, a run split at the
-/// ring's seam): on hosted targets, where the ring arithmetic in the one
-/// loop took x86 `rig_cycles` from 44,201 to 48,279 instructions. Not on
-/// microcontrollers, where the second copy took the Cortex-M0 footprint's
-/// update + rig + merge from 11,864 to 17,312 bytes of flash, over its
-/// 12,288-byte goal: there fixed grids run the ring loop with zero offsets.
-pub(super) const FIXED_GRID_COPY: bool = !cfg!(target_os = "none");
+/// ring's seam): everywhere but ARMv6-M (Cortex-M0/M0+, recognised as the
+/// Arm profile without 32-bit atomics). With the ring loop for both, x86
+/// `rig_cycles` took 48,279 instructions instead of 44,201 and the
+/// Cortex-M4F script's rig cycle 40,845 instead of 37,871 (over its
+/// 40,000 target); on the Cortex-M0 the second copy took the footprint's
+/// update + rig + merge from 12,048 to 17,312 bytes of flash, over its
+/// 12,288-byte goal, so there fixed grids run the ring loop with zero
+/// offsets (its script's rig cycle 289,708 instructions instead of
+/// 285,552).
+pub(super) const FIXED_GRID_COPY: bool =
+    !cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
