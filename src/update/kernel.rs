@@ -219,15 +219,17 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
         ((0, 0), (0, 0))
     };
     let cells = grid.cells_mut();
+    // Per reading: the map's global index range on each axis, and the
+    // shift from a global index to its ring slot (before the wrap).
+    let (line_end, run_last) = (line_lo + line_len, run_lo + run_len - 1);
+    let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
 
     for line in first..=last {
         let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
             continue;
         };
-        // The line and runs in the map's own indices.
-        let l = line - line_lo;
-        let (a, b) = if l >= 0 && l < line_len {
-            (lo.max(run_lo), hi.min(run_lo + run_len - 1))
+        let (a, b) = if line >= line_lo && line < line_end {
+            (lo.max(run_lo), hi.min(run_last))
         } else {
             (hi + 1, hi)
         };
@@ -241,22 +243,23 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
         if a > b {
             continue;
         }
-        // On the map: the line and the run's cells are in 0..len; their
-        // slots in the buffer's ring are one subtraction away.
+        // On the map: the line and the run's cells are in the map; their
+        // slots in the buffer's ring are one addition and a wrap away.
         let pl = if RING {
-            ring_slot(l, line_ring, line_len)
+            wrap_slot(line + line_shift, line_len)
         } else {
-            l
+            line
         };
         let row = (pl as usize).wrapping_mul(line_stride as usize);
-        // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
-        // (only on a rolling map) the rest starts over at slot 0: a second
-        // pass of the same loop, so that the run loop has one copy.
-        let (mut at, mut slot) = if RING {
-            (a, ring_slot(a - run_lo, run_ring, run_len))
+        let pa = if RING {
+            wrap_slot(a + run_shift, run_len)
         } else {
-            (a, a)
+            a
         };
+        // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+        // (only on a rolling map) the rest starts over at slot 0, in a
+        // second pass of the same loop (one copy of the run loop).
+        let (mut at, mut slot) = (a, pa);
         loop {
             let last_slot = if RING {
                 (slot + (b - at)).min(run_len - 1)
@@ -287,11 +290,10 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     update
 }
 
-/// The ring slot of index `i` (in `0..len`) of a map whose first cell
-/// sits at slot `ring` (in `0..len`): `(i + ring) mod len`.
+/// `s mod len` for `s` in `0..2·len`: a ring slot from a global index
+/// plus the ring's shift.
 #[inline(always)]
-fn ring_slot(i: i32, ring: i32, len: i32) -> i32 {
-    let s = i + ring;
+fn wrap_slot(s: i32, len: i32) -> i32 {
     if s >= len { s - len } else { s }
 }
 
