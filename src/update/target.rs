@@ -60,7 +60,7 @@ pub(super) const DIRECT_D2: bool = cfg!(any(
 /// 40,000 target); on the Cortex-M0 the second copy took the footprint's
 /// update + rig + merge from 12,048 to 17,312 bytes of flash, over its
 /// 12,288-byte goal, so there fixed grids run the ring loop with zero
-/// offsets (its script's rig cycle 289,708 instructions instead of
+/// offsets (its script's rig cycle 289,911 instructions instead of
 /// 285,552).
 pub(super) const FIXED_GRID_COPY: bool =
     !cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
