@@ -224,67 +224,143 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     let (line_end, run_last) = (line_lo + line_len, run_lo + run_len - 1);
     let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
 
-    for line in first..=last {
-        let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
-            continue;
-        };
-        let (a, b) = if line >= line_lo && line < line_end {
-            (lo.max(run_lo), hi.min(run_last))
-        } else {
-            (hi + 1, hi)
-        };
-        // Off-map parts of the line: counted by their length, not walked.
-        // `lo..=hi` lies within `slack` cells of the map, so no sum
-        // overflows.
-        if lo < a || hi > b {
-            let on_map = if a <= b { b - a + 1 } else { 0 };
-            update.off_map += (hi - lo + 1 - on_map) as usize;
-        }
-        if a > b {
-            continue;
-        }
-        // On the map: the line and the run's cells are in the map; their
-        // slots in the buffer's ring are one addition and a wrap away.
-        let pl = if RING {
-            wrap_slot(line + line_shift, line_len)
-        } else {
-            line
-        };
-        let row = (pl as usize).wrapping_mul(line_stride as usize);
-        let pa = if RING {
-            wrap_slot(a + run_shift, run_len)
-        } else {
-            a
-        };
-        // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
-        // (only on a rolling map) the rest starts over at slot 0, in a
-        // second pass of the same loop (one copy of the run loop).
-        let (mut at, mut slot) = (a, pa);
-        loop {
-            let last_slot = if RING {
-                (slot + (b - at)).min(run_len - 1)
+    if FIXED_GRID_COPY {
+        // Hosts and ARMv7-M: a run across the seam in a second pass of
+        // the run loop inside its line (x86 `rolling10` 48,345
+        // instructions per cycle; with the resumed lines below 51,000).
+        for line in first..=last {
+            let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+                continue;
+            };
+            let (a, b) = if line >= line_lo && line < line_end {
+                (lo.max(run_lo), hi.min(run_last))
             } else {
-                b
+                (hi + 1, hi)
             };
-            let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
-            let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
-            let Some(span) = cells.get_mut(begin..=end) else {
-                break;
-            };
-            // One loop for rows (stride 1) and columns (stride the width): a
-            // second copy for rows saves about 1 % of the instructions and costs
-            // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
-            // compiler so, which removes step_by's panic on 0.
-            update.updated += scan.fuse_run(
-                span.iter_mut().step_by((run_stride as usize).max(1)),
-                scan.at(line, at),
-                &clamp,
-            );
-            at += last_slot - slot + 1;
-            if !RING || at > b {
-                break;
+            // Off-map parts of the line: counted by their length, not walked.
+            // `lo..=hi` lies within `slack` cells of the map, so no sum
+            // overflows.
+            if lo < a || hi > b {
+                let on_map = if a <= b { b - a + 1 } else { 0 };
+                update.off_map += (hi - lo + 1 - on_map) as usize;
             }
-            slot = 0;
+            if a > b {
+                continue;
+            }
+            // On the map: the line and the run's cells are in the map; their
+            // slots in the buffer's ring are one addition and a wrap away.
+            let pl = if RING {
+                wrap_slot(line + line_shift, line_len)
+            } else {
+                line
+            };
+            let row = (pl as usize).wrapping_mul(line_stride as usize);
+            let pa = if RING {
+                wrap_slot(a + run_shift, run_len)
+            } else {
+                a
+            };
+            // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+            // (only on a rolling map) the rest starts over at slot 0, in a
+            // second pass of the same loop (one copy of the run loop).
+            let (mut at, mut slot) = (a, pa);
+            loop {
+                let last_slot = if RING {
+                    (slot + (b - at)).min(run_len - 1)
+                } else {
+                    b
+                };
+                let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
+                let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+                let Some(span) = cells.get_mut(begin..=end) else {
+                    break;
+                };
+                // One loop for rows (stride 1) and columns (stride the width): a
+                // second copy for rows saves about 1 % of the instructions and costs
+                // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+                // compiler so, which removes step_by's panic on 0.
+                update.updated += scan.fuse_run(
+                    span.iter_mut().step_by((run_stride as usize).max(1)),
+                    scan.at(line, at),
+                    &clamp,
+                );
+                at += last_slot - slot + 1;
+                if !RING || at > b {
+                    break;
+                }
+                slot = 0;
+            }
+        }
+    } else {
+        // ARMv6-M, where fixed grids share this loop: the run across the
+        // seam resumed in a second visit of its line.
+        // A run that crosses a rolling window's ring seam is fused in two
+        // visits of its line: the second resumes at run index `resume`, slot 0
+        // (one value kept through the run loop: a second pass inside the line,
+        // which kept three, took the Cortex-M0 footprint's rig cycle from 500
+        // to 540 bytes of stack).
+        let mut line = first;
+        // i32::MIN: none (global run indices lie within 2^25 of zero).
+        let mut resume = i32::MIN;
+        while line <= last {
+            let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+                line += 1;
+                continue;
+            };
+            let (a, b) = if line >= line_lo && line < line_end {
+                (lo.max(run_lo), hi.min(run_last))
+            } else {
+                (hi + 1, hi)
+            };
+            // Off-map parts of the line: counted by their length, not walked
+            // (once per line). `lo..=hi` lies within `slack` cells of the map,
+            // so no sum overflows.
+            if resume == i32::MIN && (lo < a || hi > b) {
+                let on_map = if a <= b { b - a + 1 } else { 0 };
+                update.off_map += (hi - lo + 1 - on_map) as usize;
+            }
+            if a > b {
+                line += 1;
+                continue;
+            }
+            // On the map: the line and the run's cells are in the map; their
+            // slots in the buffer's ring are one addition and a wrap away.
+            let pl = if RING {
+                wrap_slot(line + line_shift, line_len)
+            } else {
+                line
+            };
+            let row = (pl as usize).wrapping_mul(line_stride as usize);
+            // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+            // (only on a rolling map) the rest starts over at slot 0.
+            let (a, pa) = if !RING {
+                (a, a)
+            } else if resume != i32::MIN {
+                (resume, 0)
+            } else {
+                (a, wrap_slot(a + run_shift, run_len))
+            };
+            let split = RING && pa + (b - a) >= run_len;
+            let last_slot = if split { run_len - 1 } else { pa + (b - a) };
+            let begin = row.wrapping_add((pa as usize).wrapping_mul(run_stride as usize));
+            let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+            if let Some(span) = cells.get_mut(begin..=end) {
+                // One loop for rows (stride 1) and columns (stride the width): a
+                // second copy for rows saves about 1 % of the instructions and costs
+                // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+                // compiler so, which removes step_by's panic on 0.
+                update.updated += scan.fuse_run(
+                    span.iter_mut().step_by((run_stride as usize).max(1)),
+                    scan.at(line, a),
+                    &clamp,
+                );
+            }
+            if split {
+                resume = a + (run_len - pa);
+            } else {
+                resume = i32::MIN;
+                line += 1;
+            }
         }
     }
     update

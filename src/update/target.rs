@@ -58,9 +58,9 @@ pub(super) const DIRECT_D2: bool = cfg!(any(
 /// `rig_cycles` took 48,279 instructions instead of 44,201 and the
 /// Cortex-M4F script's rig cycle 40,845 instead of 37,871 (over its
 /// 40,000 target); on the Cortex-M0 the second copy took the footprint's
-/// update + rig + merge from 12,048 to 17,312 bytes of flash, over its
+/// update + rig + merge from 12,116 to 17,312 bytes of flash, over its
 /// 12,288-byte goal, so there fixed grids run the ring loop with zero
-/// offsets (its script's rig cycle 289,911 instructions instead of
+/// offsets (its script's rig cycle 289,398 instructions instead of
 /// 285,552).
 pub(super) const FIXED_GRID_COPY: bool =
     !cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
