@@ -116,6 +116,9 @@ pub enum Error {
     /// ([`crate::P8`], [`crate::P16`]) under bounds too close to 0.5 for its
     /// codes to be told apart in `f32` (see [`crate::Cell::represents`]).
     UnrepresentableClamp,
+    /// A global cell index lies outside a rolling map's window
+    /// ([`crate::RollingGrid::page_in`]).
+    CellOffWindow,
 }
 
 /// What was wrong with one sensor of a rig or one beam of a scan
@@ -247,6 +250,9 @@ impl fmt::Display for Error {
             }
             Error::UnrepresentableClamp => {
                 f.write_str("the clamp bounds are too close to 0.5 for the map's cell type")
+            }
+            Error::CellOffWindow => {
+                f.write_str("a global cell is outside the rolling map's window")
             }
         }
     }

@@ -121,7 +121,9 @@ pub mod merge;
 pub mod pattern;
 pub mod pose;
 pub mod quality;
+pub mod query;
 pub mod rig;
+pub mod rolling;
 pub mod ros;
 pub mod scan;
 #[cfg(feature = "serde")]
@@ -145,6 +147,7 @@ pub use pattern::{
 };
 pub use pose::Pose;
 pub use rig::{RC_TANK_MOUNTS, Rig, RigUpdate};
+pub use rolling::{MAX_ROLLING_DIMENSION, RollingGrid};
 pub use scan::ScanUpdate;
 pub use transform::Resampled;
 pub use update::{Outcome, Update};

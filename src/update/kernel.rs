@@ -167,8 +167,29 @@ pub(super) struct Walk {
     pub(super) e: i64,
 }
 
-/// [`apply_rotated`] with runs along the grid axis closer to the cone's.
+/// [`apply_rotated`] with runs along the grid axis closer to the cone's:
+/// [`apply_axis_on`] for a fixed grid or a rolling window's ring.
+#[inline(always)]
 pub(super) fn apply_axis<C: Cell>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+) -> Update {
+    if FIXED_GRID_COPY && grid.layout().is_fixed() {
+        apply_axis_on::<C, false>(pattern, grid, sensor, rotation, reading)
+    } else {
+        apply_axis_on::<C, true>(pattern, grid, sensor, rotation, reading)
+    }
+}
+
+/// The axis scan's line loop. With `RING` (a rolling window, see
+/// [`crate::rolling`]) the map's first cell on each axis is at a global
+/// index and a ring slot, and a run that crosses the ring's seam is fused
+/// in two passes; without, the index arithmetic of a plain row-major grid.
+/// One source, two copies on hosts ([`FIXED_GRID_COPY`]).
+pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     pattern: &PatternRef<'_>,
     grid: &mut GridViewMut<'_, C>,
     sensor: &Pose,
@@ -181,49 +202,175 @@ pub(super) fn apply_axis<C: Cell>(
     };
     let layout = *grid.layout();
     let clamp = layout.clamp;
-    let (scan, first, last) = Scan::new(pattern, &layout, sensor, rotation, &bands);
+    let (scan, first, last) = Scan::new::<RING>(pattern, &layout, sensor, rotation, &bands);
     let (run_len, line_len) = (scan.run.len, scan.line.len);
     let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    // Global index of the map's first cell on each axis, and its ring slot
+    // (all 0 for a fixed grid; see `Layout`).
+    // Runs along x step 1 cell in the buffer; along y, the width (at least
+    // 2 on a rolling map, see `RollingGrid`).
+    let along_x = run_stride == 1;
+    let ((run_lo, line_lo), (run_ring, line_ring)) = if RING {
+        (
+            axis_offsets(&layout, along_x),
+            ring_offsets(&layout, along_x),
+        )
+    } else {
+        ((0, 0), (0, 0))
+    };
     let cells = grid.cells_mut();
+    // Per reading: the map's global index range on each axis, and the
+    // shift from a global index to its ring slot (before the wrap).
+    let (line_end, run_last) = (line_lo + line_len, run_lo + run_len - 1);
+    let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
 
-    for line in first..=last {
-        let Some((lo, hi)) = scan.run_range(line) else {
-            continue;
-        };
-        let (a, b) = if line >= 0 && line < line_len {
-            (lo.max(0), hi.min(run_len - 1))
-        } else {
-            (hi + 1, hi)
-        };
-        // Off-map parts of the line: counted by their length, not walked.
-        // `lo..=hi` lies within `slack` cells of the map, so no sum
-        // overflows.
-        if lo < a || hi > b {
-            let on_map = if a <= b { b - a + 1 } else { 0 };
-            update.off_map += (hi - lo + 1 - on_map) as usize;
+    if FIXED_GRID_COPY {
+        // Hosts and ARMv7-M: a run across the seam in a second pass of
+        // the run loop inside its line (x86 `rolling10` 48,345
+        // instructions per cycle; with the resumed lines below 51,000).
+        for line in first..=last {
+            let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+                continue;
+            };
+            let (a, b) = if line >= line_lo && line < line_end {
+                (lo.max(run_lo), hi.min(run_last))
+            } else {
+                (hi + 1, hi)
+            };
+            // Off-map parts of the line: counted by their length, not walked.
+            // `lo..=hi` lies within `slack` cells of the map, so no sum
+            // overflows.
+            if lo < a || hi > b {
+                let on_map = if a <= b { b - a + 1 } else { 0 };
+                update.off_map += (hi - lo + 1 - on_map) as usize;
+            }
+            if a > b {
+                continue;
+            }
+            // On the map: the line and the run's cells are in the map; their
+            // slots in the buffer's ring are one addition and a wrap away.
+            let pl = if RING {
+                wrap_slot(line + line_shift, line_len)
+            } else {
+                line
+            };
+            let row = (pl as usize).wrapping_mul(line_stride as usize);
+            let pa = if RING {
+                wrap_slot(a + run_shift, run_len)
+            } else {
+                a
+            };
+            // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+            // (only on a rolling map) the rest starts over at slot 0, in a
+            // second pass of the same loop (one copy of the run loop).
+            let (mut at, mut slot) = (a, pa);
+            loop {
+                let last_slot = if RING {
+                    (slot + (b - at)).min(run_len - 1)
+                } else {
+                    b
+                };
+                let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
+                let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+                let Some(span) = cells.get_mut(begin..=end) else {
+                    break;
+                };
+                // One loop for rows (stride 1) and columns (stride the width): a
+                // second copy for rows saves about 1 % of the instructions and costs
+                // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+                // compiler so, which removes step_by's panic on 0.
+                update.updated += scan.fuse_run(
+                    span.iter_mut().step_by((run_stride as usize).max(1)),
+                    scan.at(line, at),
+                    &clamp,
+                );
+                at += last_slot - slot + 1;
+                if !RING || at > b {
+                    break;
+                }
+                slot = 0;
+            }
         }
-        if a > b {
-            continue;
+    } else {
+        // ARMv6-M, where fixed grids share this loop: the run across the
+        // seam resumed in a second visit of its line.
+        // A run that crosses a rolling window's ring seam is fused in two
+        // visits of its line: the second resumes at run index `resume`, slot 0
+        // (one value kept through the run loop: a second pass inside the line,
+        // which kept three, took the Cortex-M0 footprint's rig cycle from 500
+        // to 540 bytes of stack).
+        let mut line = first;
+        // i32::MIN: none (global run indices lie within 2^25 of zero).
+        let mut resume = i32::MIN;
+        while line <= last {
+            let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+                line += 1;
+                continue;
+            };
+            let (a, b) = if line >= line_lo && line < line_end {
+                (lo.max(run_lo), hi.min(run_last))
+            } else {
+                (hi + 1, hi)
+            };
+            // Off-map parts of the line: counted by their length, not walked
+            // (once per line). `lo..=hi` lies within `slack` cells of the map,
+            // so no sum overflows.
+            if resume == i32::MIN && (lo < a || hi > b) {
+                let on_map = if a <= b { b - a + 1 } else { 0 };
+                update.off_map += (hi - lo + 1 - on_map) as usize;
+            }
+            if a > b {
+                line += 1;
+                continue;
+            }
+            // On the map: the line and the run's cells are in the map; their
+            // slots in the buffer's ring are one addition and a wrap away.
+            let pl = if RING {
+                wrap_slot(line + line_shift, line_len)
+            } else {
+                line
+            };
+            let row = (pl as usize).wrapping_mul(line_stride as usize);
+            // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+            // (only on a rolling map) the rest starts over at slot 0.
+            let (a, pa) = if !RING {
+                (a, a)
+            } else if resume != i32::MIN {
+                (resume, 0)
+            } else {
+                (a, wrap_slot(a + run_shift, run_len))
+            };
+            let split = RING && pa + (b - a) >= run_len;
+            let last_slot = if split { run_len - 1 } else { pa + (b - a) };
+            let begin = row.wrapping_add((pa as usize).wrapping_mul(run_stride as usize));
+            let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+            if let Some(span) = cells.get_mut(begin..=end) {
+                // One loop for rows (stride 1) and columns (stride the width): a
+                // second copy for rows saves about 1 % of the instructions and costs
+                // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+                // compiler so, which removes step_by's panic on 0.
+                update.updated += scan.fuse_run(
+                    span.iter_mut().step_by((run_stride as usize).max(1)),
+                    scan.at(line, a),
+                    &clamp,
+                );
+            }
+            if split {
+                resume = a + (run_len - pa);
+            } else {
+                resume = i32::MIN;
+                line += 1;
+            }
         }
-        // On the map: line, a and b are non-negative.
-        let row = (line as usize).wrapping_mul(line_stride as usize);
-        let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
-        let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
-        let Some(span) = cells.get_mut(begin..=end) else {
-            continue;
-        };
-        let first_cell = scan.at(line, a);
-        // One loop for rows (stride 1) and columns (stride the width): a
-        // second copy for rows saves about 1 % of the instructions and costs
-        // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
-        // compiler so, which removes step_by's panic on 0.
-        update.updated += scan.fuse_run(
-            span.iter_mut().step_by((run_stride as usize).max(1)),
-            first_cell,
-            &clamp,
-        );
     }
     update
+}
+
+/// `s mod len` for `s` in `0..2·len`: a ring slot from a global index
+/// plus the ring's shift.
+#[inline(always)]
+fn wrap_slot(s: i32, len: i32) -> i32 {
+    if s >= len { s - len } else { s }
 }
 
 /// [`apply_lattice`] for `lattice`: one copy for the diagonals and one for
@@ -274,7 +421,7 @@ pub(super) fn apply_lattice<C: Cell, const KNIGHT: bool>(
     let cells = grid.cells_mut();
 
     for line in first..=last {
-        let Some((lo, hi)) = scan.run_range(line) else {
+        let Some((lo, hi)) = scan.run_range::<false>(line, 0) else {
             continue;
         };
         // `line` is within `3·slack` lines of the map: no overflow.
