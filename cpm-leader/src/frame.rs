@@ -78,6 +78,12 @@ impl Frame {
         }
     }
 
+    /// The lattice geometry: cell size and the corner of cell `(0, 0)`
+    /// (what a [`cpm::RollingGrid`] takes).
+    pub const fn lattice(&self) -> Geometry {
+        self.geometry
+    }
+
     /// The cell size in metres.
     pub const fn cell_size(&self) -> f32 {
         self.geometry.cell_size()

@@ -4,8 +4,10 @@
 //!
 //! This is the protocol's reference implementation on the std side, used by
 //! the simulations and the tests; its state is what a firmware keeps (see
-//! "Costs"). The window here moves by copying (O(window) per recenter); a
-//! ring-addressed rolling grid does the same in O(cells entering).
+//! "Costs"). The map is the core's [`RollingGrid`] (ring-addressed, on the
+//! frame's lattice, so a cell gets the same bits as in a fixed grid on the
+//! same lattice); the protocol's per-cell state is kept in the same ring
+//! slots.
 //!
 //! Per window cell the robot keeps a state:
 //!
@@ -28,7 +30,7 @@
 use std::collections::VecDeque;
 
 use cpm::link::is_newer;
-use cpm::{Cell, Clamp, Error, GridView, GridViewMut};
+use cpm::{Cell, Clamp, Error, GridView, GridViewMut, RollingGrid};
 
 use crate::frame::{CellIx, Frame};
 use crate::protocol::{Packet, Record};
@@ -85,18 +87,18 @@ struct Flight {
     sent_at: u32,
 }
 
-/// The robot's end: its window map and the protocol state.
+/// The robot's end: its window map (a [`RollingGrid`] of `W × H` cells on
+/// the frame's lattice, ring-addressed) and the protocol state.
 #[derive(Debug, Clone)]
-pub struct RobotEnd<C: Cell = f32> {
+pub struct RobotEnd<C: Cell, const W: usize, const H: usize> {
     robot: u8,
     boot: u32,
-    frame: Frame,
     clamp: Clamp,
-    width: usize,
-    height: usize,
-    corner: CellIx,
-    cells: Vec<C>,
+    frame: Frame,
+    grid: Box<RollingGrid<W, H, C>>,
+    /// Per ring slot (as the grid's cells): the value the leader holds.
     sent: Vec<f32>,
+    /// Per ring slot: blocked, pageable or whole.
     state: Vec<u8>,
     outbox: VecDeque<Record>,
     next: u16,
@@ -108,36 +110,31 @@ pub struct RobotEnd<C: Cell = f32> {
     stats: RobotStats,
 }
 
-impl<C: Cell> RobotEnd<C> {
+impl<C: Cell, const W: usize, const H: usize> RobotEnd<C, W, H> {
     /// A robot just booted (boot number `boot`, larger than at any earlier
-    /// boot) with a `width × height` window whose lower-left cell is
-    /// `corner`. Every cell is unknown and pageable.
+    /// boot) with its window's lower-left cell at `corner`. Every cell is
+    /// unknown and pageable.
     ///
     /// # Errors
-    /// As [`GridView::from_slice`] for a window that does not fit `cpm`.
-    #[allow(clippy::too_many_arguments)]
+    /// As [`RollingGrid::move_window`] for a corner too far out.
     pub fn new(
         robot: u8,
         boot: u32,
         frame: Frame,
         clamp: Clamp,
-        width: usize,
-        height: usize,
         corner: CellIx,
         config: RobotConfig,
     ) -> Result<Self, Error> {
-        let n = width.checked_mul(height).ok_or(Error::InvalidDimensions)?;
-        let mut r = RobotEnd {
+        let mut grid = Box::new(RollingGrid::with_clamp(frame.lattice(), clamp));
+        grid.move_window(corner.x, corner.y, |_, _, _| {})?;
+        Ok(RobotEnd {
             robot,
             boot,
-            frame,
             clamp,
-            width,
-            height,
-            corner,
-            cells: vec![C::UNKNOWN; n],
-            sent: vec![0.5; n],
-            state: vec![PAGEABLE; n],
+            frame,
+            grid,
+            sent: vec![0.5; W * H],
+            state: vec![PAGEABLE; W * H],
             outbox: VecDeque::new(),
             next: 0,
             flight: None,
@@ -146,19 +143,13 @@ impl<C: Cell> RobotEnd<C> {
             recenters: 0,
             config,
             stats: RobotStats::default(),
-        };
-        r.view_mut()?.clear();
-        Ok(r)
+        })
     }
 
     /// The window's lower-left global cell.
     pub fn corner(&self) -> CellIx {
-        self.corner
-    }
-
-    /// Window width and height in cells.
-    pub fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
+        let (x, y) = self.grid.window_origin();
+        CellIx::new(x, y)
     }
 
     /// What the robot has sent so far.
@@ -166,55 +157,44 @@ impl<C: Cell> RobotEnd<C> {
         self.stats
     }
 
+    /// The rolling map itself.
+    pub fn grid(&self) -> &RollingGrid<W, H, C> {
+        &self.grid
+    }
+
     /// The window as a `cpm` map (for queries).
-    ///
-    /// # Errors
-    /// None in practice (the layout was checked at construction).
-    pub fn view(&self) -> Result<GridView<'_, C>, Error> {
-        let g = self.frame.geometry_at(self.corner)?;
-        GridView::from_slice(&self.cells, self.width, self.height, g, self.clamp)
+    pub fn view(&self) -> GridView<'_, C> {
+        self.grid.view()
     }
 
     /// The window as a mutable `cpm` map, for `update`, `update_rig`.
-    ///
-    /// # Errors
-    /// As [`RobotEnd::view`].
-    pub fn view_mut(&mut self) -> Result<GridViewMut<'_, C>, Error> {
-        let g = self.frame.geometry_at(self.corner)?;
-        GridViewMut::from_slice(&mut self.cells, self.width, self.height, g, self.clamp)
+    pub fn view_mut(&mut self) -> GridViewMut<'_, C> {
+        self.grid.view_mut()
     }
 
-    fn index(&self, c: CellIx) -> Option<usize> {
-        let dx = usize::try_from(i64::from(c.x) - i64::from(self.corner.x)).ok()?;
-        let dy = usize::try_from(i64::from(c.y) - i64::from(self.corner.y)).ok()?;
-        (dx < self.width && dy < self.height).then_some(dy * self.width + dx)
+    /// The ring slot of a global cell (where the grid keeps it).
+    fn slot(c: CellIx) -> usize {
+        // rem_euclid by W, H (>= 1) is in range: exact casts.
+        c.y.rem_euclid(H as i32) as usize * W + c.x.rem_euclid(W as i32) as usize
     }
 
-    fn global(&self, i: usize) -> CellIx {
-        // i < width·height, both checked to fit `cpm` (below 2²⁴).
-        CellIx::new(
-            self.corner.x + (i % self.width) as i32,
-            self.corner.y + (i / self.width) as i32,
-        )
+    /// The window's cells, row-major from the lower-left one.
+    fn cells(&self) -> impl Iterator<Item = CellIx> + use<C, W, H> {
+        let c = self.corner();
+        (0..H as i32)
+            .flat_map(move |dy| (0..W as i32).map(move |dx| CellIx::new(c.x + dx, c.y + dy)))
     }
 
     /// The robot's value of a global cell, if it is in the window.
     pub fn value(&self, c: CellIx) -> Option<f32> {
-        let i = self.index(c)?;
-        self.cells.get(i).map(|v| v.read(&self.clamp))
+        self.grid.probability_global(c.x, c.y)
     }
 
     /// Fuse one reading's occupancy `q` into a window cell (Eq. 5, clamped,
     /// as the update does). Returns false if the cell is off the window.
     pub fn fuse(&mut self, c: CellIx, q: f32) -> bool {
-        let Some(i) = self.index(c) else { return false };
-        let clamp = self.clamp;
-        let Some(cell) = self.cells.get_mut(i) else {
-            return false;
-        };
-        let was = cell.read(&clamp);
-        *cell = C::write(clamp.fuse(was, q), *cell, was, &clamp);
-        true
+        let v = C::write(self.clamp.held(q), C::UNKNOWN, 0.5, &self.clamp);
+        self.grid.page_in(c.x, c.y, v).is_ok()
     }
 
     /// Keep the robot's cell at least `margin` cells from the window's
@@ -222,62 +202,46 @@ impl<C: Cell> RobotEnd<C> {
     /// Returns whether it moved.
     pub fn follow(&mut self, x: f32, y: f32, margin: usize) -> bool {
         let c = self.frame.cell_of(x, y);
+        let corner = self.corner();
         let m = i64::try_from(margin).unwrap_or(i64::MAX);
-        let dx = i64::from(c.x) - i64::from(self.corner.x);
-        let dy = i64::from(c.y) - i64::from(self.corner.y);
-        let (w, h) = (self.width as i64, self.height as i64);
+        let dx = i64::from(c.x) - i64::from(corner.x);
+        let dy = i64::from(c.y) - i64::from(corner.y);
+        let (w, h) = (W as i64, H as i64);
         if dx >= m && dx < w - m && dy >= m && dy < h - m {
             return false;
         }
-        let corner = CellIx::new(
-            c.x.saturating_sub((self.width / 2) as i32),
-            c.y.saturating_sub((self.height / 2) as i32),
-        );
-        self.recenter(corner);
-        true
+        self.recenter(CellIx::new(
+            c.x.saturating_sub((W / 2) as i32),
+            c.y.saturating_sub((H / 2) as i32),
+        ))
     }
 
     /// Move the window so that its lower-left cell is `corner`. Every cell
     /// that leaves is handed to the outbox with its value (cells still at
     /// 0.5 and fresh carry nothing and are dropped); every cell that enters
     /// reads 0.5 and is pageable if no leave record is unacknowledged.
-    pub fn recenter(&mut self, corner: CellIx) {
-        if corner == self.corner {
-            return;
+    /// Returns false (and changes nothing) for a corner too far out.
+    pub fn recenter(&mut self, corner: CellIx) -> bool {
+        let old = self.corner();
+        if corner == old {
+            return true;
         }
+        let inside = |c: CellIx, o: CellIx| {
+            (0..W as i64).contains(&(i64::from(c.x) - i64::from(o.x)))
+                && (0..H as i64).contains(&(i64::from(c.y) - i64::from(o.y)))
+        };
         let clean = self.outbox.is_empty() && self.flight.as_ref().is_none_or(|f| !f.leaves);
-        let n = self.cells.len();
-        let entering = if clean { PAGEABLE } else { BLOCKED };
-        let mut cells = vec![C::UNKNOWN; n];
-        let mut sent = vec![0.5; n];
-        let mut state = vec![entering; n];
-        let old = core::mem::replace(&mut self.corner, corner);
-        let mut moved = vec![false; n];
-        for i in 0..n {
-            let c = CellIx::new(
-                old.x + (i % self.width) as i32,
-                old.y + (i / self.width) as i32,
-            );
-            let (Some(&v), Some(&s), Some(&st)) =
-                (self.cells.get(i), self.sent.get(i), self.state.get(i))
+        let mut leaving = Vec::new();
+        for c in self.cells() {
+            if inside(c, corner) {
+                continue;
+            }
+            let i = Self::slot(c);
+            let (Some(value), Some(&s), Some(&st)) =
+                (self.value(c), self.sent.get(i), self.state.get(i))
             else {
                 continue;
             };
-            if let Some(j) = self.index(c) {
-                if let (Some(a), Some(b), Some(d), Some(m)) = (
-                    cells.get_mut(j),
-                    sent.get_mut(j),
-                    state.get_mut(j),
-                    moved.get_mut(j),
-                ) {
-                    *a = v;
-                    *b = s;
-                    *d = st;
-                    *m = true;
-                }
-                continue;
-            }
-            let value = v.read(&self.clamp);
             // A fresh cell at 0.5 carries nothing, unless the leader may
             // hold another value for this visit (acknowledged or in flight).
             let in_flight = self
@@ -291,22 +255,39 @@ impl<C: Cell> RobotEnd<C> {
             } else {
                 Kind::LeaveFresh
             };
-            self.outbox.push_back(Record {
+            leaving.push(Record {
                 kind,
                 cell: c,
                 value,
             });
-            self.stats.leaves += 1;
         }
-        if !clean {
-            self.stats.blocked += moved.iter().filter(|m| !**m).count() as u64;
+        if self
+            .grid
+            .move_window(corner.x, corner.y, |_, _, _| {})
+            .is_err()
+        {
+            return false;
         }
-        self.cells = cells;
-        self.sent = sent;
-        self.state = state;
+        self.stats.leaves += leaving.len() as u64;
+        self.outbox.extend(leaving);
+        let entering = if clean { PAGEABLE } else { BLOCKED };
+        for c in self.cells() {
+            if inside(c, old) {
+                continue;
+            }
+            let i = Self::slot(c);
+            if let (Some(s), Some(st)) = (self.sent.get_mut(i), self.state.get_mut(i)) {
+                *s = 0.5;
+                *st = entering;
+            }
+            if !clean {
+                self.stats.blocked += 1;
+            }
+        }
         self.recenters += 1;
         // A pending page-in request names cells that may have left.
         self.want = None;
+        true
     }
 
     /// Whether nothing is left to tell the leader or to page in.
@@ -318,10 +299,8 @@ impl<C: Cell> RobotEnd<C> {
     }
 
     fn live_pending(&self) -> usize {
-        self.cells
-            .iter()
-            .zip(&self.sent)
-            .filter(|(v, s)| v.read(&self.clamp) != **s)
+        self.cells()
+            .filter(|&c| self.value(c) != self.sent.get(Self::slot(c)).copied())
             .count()
     }
 
@@ -378,6 +357,28 @@ impl<C: Cell> RobotEnd<C> {
         out
     }
 
+    /// A page-in request for the first rectangle of pageable cells, now,
+    /// whatever the request timer says: for a robot that asks for the cells
+    /// entering its window right after a recenter, before its next reading
+    /// (a page-in that arrives after readings is still right, but the
+    /// clamp bounds make the order matter where a cell saturates; see
+    /// `docs/ROAMING.md`).
+    pub fn want_now(&mut self, now_ms: u32) -> Option<Vec<u8>> {
+        let (corner, width, height) = self.pageable_rect()?;
+        self.want = Some((now_ms, corner));
+        let p = Packet::Want {
+            robot: self.robot,
+            boot: self.boot,
+            corner,
+            width,
+            height,
+        }
+        .encode();
+        self.stats.bytes += p.len() as u64;
+        self.stats.packets += 1;
+        Some(p)
+    }
+
     fn next_update(&mut self, now_ms: u32) -> Option<Vec<u8>> {
         let max = self.config.max_records.max(1);
         let mut records = Vec::new();
@@ -390,16 +391,16 @@ impl<C: Cell> RobotEnd<C> {
         let leaves = !records.is_empty();
         let mut lives = Vec::new();
         if self.outbox.is_empty() {
-            for i in 0..self.cells.len() {
+            for cell in self.cells() {
                 if records.len() >= max {
                     break;
                 }
-                let (Some(v), Some(&s), Some(&st)) =
-                    (self.cells.get(i), self.sent.get(i), self.state.get(i))
+                let i = Self::slot(cell);
+                let (Some(value), Some(&s), Some(&st)) =
+                    (self.value(cell), self.sent.get(i), self.state.get(i))
                 else {
                     continue;
                 };
-                let value = v.read(&self.clamp);
                 if value == s {
                     continue;
                 }
@@ -408,11 +409,7 @@ impl<C: Cell> RobotEnd<C> {
                 } else {
                     Kind::LiveFresh
                 };
-                let r = Record {
-                    kind,
-                    cell: self.global(i),
-                    value,
-                };
+                let r = Record { kind, cell, value };
                 records.push(r);
                 lives.push(r);
             }
@@ -444,27 +441,23 @@ impl<C: Cell> RobotEnd<C> {
     /// rows above while they are pageable over the same columns, within
     /// `max_want_cells` and 255 × 255.
     fn pageable_rect(&self) -> Option<(CellIx, u8, u8)> {
-        let first = self.state.iter().position(|&s| s == PAGEABLE)?;
-        let (x0, y0) = (first % self.width, first / self.width);
+        let pageable = |c: CellIx| self.state.get(Self::slot(c)) == Some(&PAGEABLE);
+        let first = self.cells().find(|&c| pageable(c))?;
+        let corner = self.corner();
+        // In the window: the offsets are below W and H.
+        let (x0, y0) = ((first.x - corner.x) as usize, (first.y - corner.y) as usize);
         let cap = self.config.max_want_cells.max(1);
+        let at = |dx: usize, dy: usize| CellIx::new(first.x + dx as i32, first.y + dy as i32);
         let mut w = 0;
-        while x0 + w < self.width
-            && w < 255
-            && w < cap
-            && self.state.get(y0 * self.width + x0 + w) == Some(&PAGEABLE)
-        {
+        while x0 + w < W && w < 255 && w < cap && pageable(at(w, 0)) {
             w += 1;
         }
         let mut h = 1;
-        while y0 + h < self.height
-            && h < 255
-            && (h + 1) * w <= cap
-            && (0..w).all(|dx| self.state.get((y0 + h) * self.width + x0 + dx) == Some(&PAGEABLE))
-        {
+        while y0 + h < H && h < 255 && (h + 1) * w <= cap && (0..w).all(|dx| pageable(at(dx, h))) {
             h += 1;
         }
         // w, h in 1..=255.
-        Some((self.global(first), w as u8, h as u8))
+        Some((first, w as u8, h as u8))
     }
 
     /// Take a packet from the leader. Returns whether it was for this robot
@@ -503,8 +496,8 @@ impl<C: Cell> RobotEnd<C> {
         // visit: leave `sent` alone, the cell is sent again (harmless).
         if f.recenters == self.recenters {
             for r in &f.lives {
-                if let Some(i) = self.index(r.cell)
-                    && let Some(s) = self.sent.get_mut(i)
+                if self.grid.contains(r.cell.x, r.cell.y)
+                    && let Some(s) = self.sent.get_mut(Self::slot(r.cell))
                 {
                     *s = r.value;
                 }
@@ -542,13 +535,20 @@ impl<C: Cell> RobotEnd<C> {
             };
             // off < 255², the casts cannot wrap.
             let c = CellIx::new(corner.x + (off % w) as i32, corner.y + (off / w) as i32);
-            let Some(i) = self.index(c) else { continue };
+            if !self.grid.contains(c.x, c.y) {
+                continue;
+            }
+            let i = Self::slot(c);
             if self.state.get(i) != Some(&PAGEABLE) {
                 continue;
             }
-            if let Some(cell) = self.cells.get_mut(i) {
-                let was = cell.read(&clamp);
-                *cell = C::write(clamp.fuse(was, a), *cell, was, &clamp);
+            // Eq. 6 of the archive and this visit's evidence (0.5 is its
+            // identity, bit for bit).
+            if a != 0.5 {
+                let v = C::write(clamp.held(a), C::UNKNOWN, 0.5, &clamp);
+                if self.grid.page_in(c.x, c.y, v).is_err() {
+                    continue;
+                }
             }
             if let (Some(st), Some(s)) = (self.state.get_mut(i), self.sent.get_mut(i)) {
                 *st = WHOLE;

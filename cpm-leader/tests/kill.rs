@@ -78,10 +78,10 @@ fn run(mut leader: impl FnMut(&[u8]) -> Option<Vec<u8>>) -> HashMap<CellIx, f32>
         max_want_cells: 128,
     };
     let mut work = ChaCha8Rng::seed_from_u64(7);
-    let mut robots: Vec<RobotEnd> = (0..ROBOTS)
+    let mut robots: Vec<RobotEnd<f32, WIN, WIN>> = (0..ROBOTS)
         .map(|r| {
             let c = CellIx::new(20 * r as i32, 0);
-            RobotEnd::new(r as u8, 1, frame, clamp, WIN, WIN, c, config).unwrap()
+            RobotEnd::new(r as u8, 1, frame, clamp, c, config).unwrap()
         })
         .collect();
     let mut reference: HashMap<CellIx, (f32, u32)> = HashMap::new();

@@ -96,10 +96,10 @@ fn run(seed: u64, robots: usize, steps: u32, net: Net) -> Outcome {
             rng.random_range(0..SIDE - WIN as i32),
         )
     };
-    let mut ends: Vec<RobotEnd> = (0..robots)
+    let mut ends: Vec<RobotEnd<f32, WIN, WIN>> = (0..robots)
         .map(|r| {
             let c = corner(&mut rng);
-            RobotEnd::new(r as u8, 1, frame, clamp, WIN, WIN, c, config).unwrap()
+            RobotEnd::new(r as u8, 1, frame, clamp, c, config).unwrap()
         })
         .collect();
     let mut leader = Leader::open(MemStore::default(), frame, clamp).unwrap();
@@ -134,8 +134,7 @@ fn run(seed: u64, robots: usize, steps: u32, net: Net) -> Outcome {
                     excluded.extend(since_quiet[r].drain());
                     boots[r] += 1;
                     let c = end.corner();
-                    *end = RobotEnd::new(r as u8, boots[r], frame, clamp, WIN, WIN, c, config)
-                        .unwrap();
+                    *end = RobotEnd::new(r as u8, boots[r], frame, clamp, c, config).unwrap();
                     reboots += 1;
                 }
                 if rng.random_bool(0.03) {
@@ -337,8 +336,8 @@ fn a_stale_page_in_is_refused() {
     let frame = Frame::new(0.1, 0.0, 0.0).unwrap();
     let clamp = Clamp::PAPER;
     let config = RobotConfig::default();
-    let mut robot: RobotEnd =
-        RobotEnd::new(0, 1, frame, clamp, 4, 4, CellIx::new(0, 0), config).unwrap();
+    let mut robot: RobotEnd<f32, 4, 4> =
+        RobotEnd::new(0, 1, frame, clamp, CellIx::new(0, 0), config).unwrap();
     let mut leader = Leader::open(MemStore::default(), frame, clamp).unwrap();
     let cell = CellIx::new(1, 1);
     assert!(robot.fuse(cell, 0.7));
