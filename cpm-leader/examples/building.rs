@@ -3,7 +3,7 @@
 //! leaves to a durable team leader and paging it back in when they return.
 //!
 //! ```text
-//! cargo run --release -p cpm-leader --example building            # 300 s, seed 1
+//! cargo run --release -p cpm-leader --example building            # 600 s, seed 1
 //! cargo run --release -p cpm-leader --example building -- --help
 //! ```
 //!
@@ -34,7 +34,7 @@ use cpm_tools::sim::robot::{Drive, Robot};
 use cpm_tools::sim::scenario::truth;
 use cpm_tools::sim::sonar::SonarModel;
 use cpm_tools::sim::world::{Polygon, World};
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const CELL: f32 = 0.1;
@@ -47,7 +47,7 @@ const CAPACITY: usize = pattern_capacity(&FieldOfView::POLAROID_6500, CELL, 1);
 #[command(version)]
 struct Args {
     /// Seconds to simulate (5 sonar cycles per second).
-    #[arg(long, default_value_t = 300.0)]
+    #[arg(long, default_value_t = 600.0)]
     seconds: f32,
     /// Seed of the sonar noise and of the robots' wandering.
     #[arg(long, default_value_t = 1)]
@@ -64,6 +64,14 @@ struct Args {
     /// Pixels per cell in the pictures.
     #[arg(long, default_value_t = 2)]
     scale: usize,
+    /// Share of packets lost in each direction (0 to 1; the last exchange,
+    /// after the run, is lossless).
+    #[arg(long, default_value_t = 0.0)]
+    loss: f64,
+    /// Seconds of every minute during which the link is down (nothing gets
+    /// through), from the minute's start.
+    #[arg(long, default_value_t = 0.0)]
+    outage: f32,
     /// The robots' cells: p8 (1 byte, the Millibot case) or f32.
     #[arg(long, default_value = "p8")]
     cells: String,
@@ -281,23 +289,39 @@ fn run<C: Cell, S: Store + 'static>(
     let cycles = (args.seconds * 5.0).round() as u64;
     let period = ((args.exchange_period * 5.0).round() as u64).max(1);
     let mut now_ms = 0u32;
-    let exchange = |windows: &mut Vec<RobotEnd<C, WIN, WIN>>,
-                    leader: &mut Leader<S>,
-                    now_ms: &mut u32,
-                    time: &mut Duration|
+    if !(0.0..1.0).contains(&args.loss) {
+        return Err(format!("--loss {}: a share in [0, 1)", args.loss).into());
+    }
+    let mut air = ChaCha8Rng::seed_from_u64(args.seed ^ 0xa1);
+    let mut lost = 0u64;
+    // Until the robot has nothing to send; each round one timeout later, so
+    // that lost packets are sent again.
+    let mut exchange = |windows: &mut Vec<RobotEnd<C, WIN, WIN>>,
+                        leader: &mut Leader<S>,
+                        now_ms: &mut u32,
+                        time: &mut Duration,
+                        loss: f64|
      -> Result<(), Box<dyn std::error::Error>> {
         for w in windows.iter_mut() {
-            for _ in 0..10_000 {
-                *now_ms = now_ms.wrapping_add(1);
+            for _ in 0..100_000 {
+                *now_ms = now_ms.wrapping_add(config.timeout_ms + 1);
                 let packets = w.poll(*now_ms);
-                if packets.is_empty() {
+                if packets.is_empty() && !w.in_flight() {
                     break;
                 }
                 for p in packets {
+                    if air.random_bool(loss) {
+                        lost += 1;
+                        continue;
+                    }
                     let t0 = Instant::now();
                     let reply = leader.receive(&p)?;
                     *time += t0.elapsed();
                     if let Some(r) = reply {
+                        if air.random_bool(loss) {
+                            lost += 1;
+                            continue;
+                        }
                         w.receive(&r);
                     }
                 }
@@ -305,8 +329,10 @@ fn run<C: Cell, S: Store + 'static>(
         }
         Ok(())
     };
+    let mut air2 = ChaCha8Rng::seed_from_u64(args.seed ^ 0xa2);
     for cycle in 0..cycles {
         now_ms = now_ms.wrapping_add(200);
+        let down = (cycle as f32 / 5.0) % 60.0 < args.outage;
         for (i, robot) in robots.iter_mut().enumerate() {
             let pose = robot.pose();
             let rng = &mut rngs[i];
@@ -315,16 +341,19 @@ fn run<C: Cell, S: Store + 'static>(
             let win = &mut windows[i];
             // The robot stays in the window's middle 16 × 16 cells: a 2 m
             // sonar cone from a sensor 0.2 m off the centre fits.
-            if win.follow(pose.x, pose.y, 24) {
+            if win.follow(pose.x, pose.y, 24) && !down {
                 // Ask for the cells that entered at once (a radio round
                 // trip, well within the 200 ms sonar cycle).
                 for _ in 0..64 {
                     let Some(p) = win.want_now(now_ms) else { break };
+                    if air2.random_bool(args.loss) {
+                        break;
+                    }
                     let t0 = Instant::now();
                     let reply = leader.receive(&p)?;
                     leader_time += t0.elapsed();
                     match reply {
-                        Some(r) if win.receive(&r) => {}
+                        Some(r) if !air2.random_bool(args.loss) && win.receive(&r) => {}
                         _ => break,
                     }
                 }
@@ -336,11 +365,24 @@ fn run<C: Cell, S: Store + 'static>(
             let view = win.view();
             robot.step(&world, Some(&view), front, rng);
         }
-        if (cycle + 1) % period == 0 {
-            exchange(&mut windows, &mut leader, &mut now_ms, &mut leader_time)?;
+        if (cycle + 1) % period == 0 && !down {
+            exchange(
+                &mut windows,
+                &mut leader,
+                &mut now_ms,
+                &mut leader_time,
+                args.loss,
+            )?;
         }
     }
-    exchange(&mut windows, &mut leader, &mut now_ms, &mut leader_time)?;
+    exchange(
+        &mut windows,
+        &mut leader,
+        &mut now_ms,
+        &mut leader_time,
+        0.0,
+    )?;
+    drop(exchange);
     let seconds = cycles as f32 / 5.0;
     let elapsed = started.elapsed();
 
@@ -476,6 +518,18 @@ fn run<C: Cell, S: Store + 'static>(
         println!(
             "leader in memory: {n} commits in {:.2} s of leader time",
             leader_time.as_secs_f64()
+        );
+    }
+    if args.outage > 0.0 {
+        println!(
+            "link down for the first {:.0} s of every minute during the run",
+            args.outage
+        );
+    }
+    if args.loss > 0.0 {
+        println!(
+            "link: {:.0} % of packets lost each way during the run ({lost} lost), none in the last exchange",
+            100.0 * args.loss
         );
     }
     println!("run time {:.1} s", elapsed.as_secs_f64());

@@ -304,6 +304,11 @@ impl<C: Cell, const W: usize, const H: usize> RobotEnd<C, W, H> {
             .count()
     }
 
+    /// Whether an update is in flight (sent, not yet acknowledged).
+    pub fn in_flight(&self) -> bool {
+        self.flight.is_some()
+    }
+
     /// Leave records not yet acknowledged (outbox and flight).
     pub fn unacknowledged(&self) -> usize {
         self.outbox.len()
