@@ -382,7 +382,6 @@ fn run<C: Cell, S: Store + 'static>(
         &mut leader_time,
         0.0,
     )?;
-    drop(exchange);
     let seconds = cycles as f32 / 5.0;
     let elapsed = started.elapsed();
 
