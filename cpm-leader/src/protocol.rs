@@ -256,7 +256,10 @@ impl Packet {
             return Err(DecodeError::TooShort);
         }
         let (body, crc) = bytes.split_at(bytes.len() - CRC);
-        let want = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
+        let want = crc
+            .try_into()
+            .map(u32::from_le_bytes)
+            .map_err(|_| DecodeError::TooShort)?;
         if crc32(body) != want {
             return Err(DecodeError::Checksum);
         }
@@ -387,7 +390,8 @@ impl Reader<'_> {
     }
 
     fn u8(&mut self) -> Result<u8, DecodeError> {
-        Ok(self.take::<1>()?[0])
+        let [b] = self.take::<1>()?;
+        Ok(b)
     }
 
     fn u16(&mut self) -> Result<u16, DecodeError> {

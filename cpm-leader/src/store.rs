@@ -185,7 +185,7 @@ fn decode_tile(bytes: &[u8]) -> Option<RobotTile> {
     let (values, bits) = bytes.split_at(8 * TILE_CELLS);
     let f: Vec<f32> = values
         .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .filter_map(|c| c.try_into().ok().map(f32::from_le_bytes))
         .collect();
     let (archive, live) = f.split_at(TILE_CELLS);
     let whole = (0..TILE_CELLS)
