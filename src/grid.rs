@@ -202,7 +202,9 @@ impl Layout {
     /// Whether the view is a plain row-major grid at global index `(0, 0)`.
     #[inline(always)]
     pub(crate) fn is_fixed(&self) -> bool {
-        self.window == (0, 0)
+        // Without the `rolling` feature no ring-addressed layout can be
+        // made: every map is fixed, and the ring code is compiled out.
+        !cfg!(feature = "rolling") || self.window == (0, 0)
     }
 
     /// The cell containing world point `(x, y)`.
@@ -573,6 +575,7 @@ impl<C: Cell> AsGridMut<C> for GridViewMut<'_, C> {
 
 impl<'a, C: Cell> GridView<'a, C> {
     /// A ring-addressed view (see [`GridViewMut::ring`]).
+    #[cfg(feature = "rolling")]
     pub(crate) fn ring(cells: &'a [C], layout: Layout) -> Self {
         GridView { layout, cells }
     }
@@ -800,6 +803,7 @@ impl<'a, C: Cell> GridViewMut<'a, C> {
     /// A ring-addressed view of `cells` (see [`crate::rolling`]); the caller
     /// keeps `layout.ring == layout.window mod (width, height)` and
     /// `cells.len() == width · height`.
+    #[cfg(feature = "rolling")]
     pub(crate) fn ring(cells: &'a mut [C], layout: Layout) -> Self {
         GridViewMut { layout, cells }
     }

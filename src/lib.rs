@@ -123,6 +123,7 @@ pub mod pose;
 pub mod quality;
 pub mod query;
 pub mod rig;
+#[cfg(feature = "rolling")]
 pub mod rolling;
 pub mod ros;
 pub mod scan;
@@ -147,6 +148,7 @@ pub use pattern::{
 };
 pub use pose::Pose;
 pub use rig::{RC_TANK_MOUNTS, Rig, RigUpdate};
+#[cfg(feature = "rolling")]
 pub use rolling::{MAX_ROLLING_DIMENSION, RollingGrid};
 pub use scan::ScanUpdate;
 pub use transform::Resampled;

@@ -62,5 +62,7 @@ pub(super) const DIRECT_D2: bool = cfg!(any(
 /// 12,288-byte goal, so there fixed grids run the ring loop with zero
 /// offsets (its script's rig cycle 289,398 instructions instead of
 /// 285,552).
+/// Without the `rolling` feature every map is fixed, so the fixed copy is
+/// the only one compiled, on every target.
 pub(super) const FIXED_GRID_COPY: bool =
-    !cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
+    !cfg!(feature = "rolling") || !cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
