@@ -13,6 +13,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
+// The `sensor` output of `cpm_map_update_rig_sensor` when the status is not
+// about one sensor of the rig (`CPM_OK`, a wrong reading count, a bad handle
+// or pointer).
+#define CPM_NO_SENSOR SIZE_MAX
+
 // Success.
 #define CPM_OK 0
 
@@ -117,9 +122,27 @@
 // zero for `float` to place cells to 1/128 of a cell.
 #define CPM_E_COORDINATE_OUT_OF_RANGE -26
 
+// `cpm::Error::UnrepresentableClamp`: a compact cell type (`uint16_t`,
+// `uint8_t`) cannot hold the map's clamp: `lower`/`upper` so close to 0.5
+// that its codes cannot be told apart in `float` (`cpm_map_place` with
+// `CPM_CELL_P8` or `CPM_CELL_P16`; the paper's bounds always fit).
+#define CPM_E_UNREPRESENTABLE_CLAMP -27
+
+// `cpm::Error::CellOffWindow`: a global cell index outside a rolling map's
+// window. No function of this C API has a rolling map yet; the code is
+// named so that one that does keeps it.
+#define CPM_E_CELL_OFF_WINDOW -28
+
 // A `cpm::Error` this version of the C API does not know by name (a newer
 // core).
 #define CPM_E_OTHER -29
+
+// `cpm::Error::NotPlaced`: an update of a map not placed in the world yet.
+// Maps of this C API are placed by `cpm_map_place` before any update, so a
+// caller sees `CPM_E_HANDLE` for an unplaced handle instead; the code is
+// kept apart from `CPM_E_CELL_SIZE_MISMATCH` (a pattern built for another
+// cell size) so that "not placed" is never mistaken for it.
+#define CPM_E_NOT_PLACED -30
 
 // `cpm::wire::EncodeError::NotIncreasing`: the changes are not in strictly
 // increasing index order.
@@ -661,11 +684,28 @@ int32_t cpm_map_update(cpm_map *map, const cpm_pattern *pattern, cpm_pose sensor
 // reading's work.
 //
 // Errors: `CPM_E_READING_COUNT`, those of `cpm_map_update`. The map is
-// unchanged on error.
+// unchanged on error. The index of a refused sensor:
+// `cpm_map_update_rig_sensor`.
 //
 // # Safety
 // See `docs/FFI.md`.
 int32_t cpm_map_update_rig(cpm_map *map, const cpm_rig *rig, cpm_pose robot, const float *readings, size_t count, cpm_rig_update *report);
+
+// `cpm_map_update_rig` that also says which sensor was refused: on every
+// return `sensor` (may be NULL; not overlapping the other arguments)
+// receives the index (the order of `cpm_rig_add`) of the sensor the status
+// is about (a NaN or negative reading, a pattern of another cell size), or
+// `CPM_NO_SENSOR` for `CPM_OK` and for an error about no one sensor. The
+// one output of this API written on an error.
+//
+// Cost: that of `cpm_map_update_rig` and one store.
+//
+// Errors: those of `cpm_map_update_rig`; `CPM_E_MISALIGNED` for a
+// misaligned `sensor` (then not written). The map is unchanged on error.
+//
+// # Safety
+// See `docs/FFI.md`.
+int32_t cpm_map_update_rig_sensor(cpm_map *map, const cpm_rig *rig, cpm_pose robot, const float *readings, size_t count, cpm_rig_update *report, size_t *sensor);
 
 // Fuse `src` into `dst` with the paper's Eq. 6 (the same rule as a
 // reading), cell by cell: both maps have the same width, height, cell

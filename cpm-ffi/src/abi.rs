@@ -702,7 +702,8 @@ pub unsafe extern "C" fn cpm_map_update(
 /// reading's work.
 ///
 /// Errors: `CPM_E_READING_COUNT`, those of `cpm_map_update`. The map is
-/// unchanged on error.
+/// unchanged on error. The index of a refused sensor:
+/// `cpm_map_update_rig_sensor`.
 ///
 /// # Safety
 /// See `docs/FFI.md`.
@@ -727,6 +728,54 @@ pub unsafe extern "C" fn cpm_map_update_rig(
             Ok(())
         })()
     })
+}
+
+/// `cpm_map_update_rig` that also says which sensor was refused: on every
+/// return `sensor` (may be NULL; not overlapping the other arguments)
+/// receives the index (the order of `cpm_rig_add`) of the sensor the status
+/// is about (a NaN or negative reading, a pattern of another cell size), or
+/// `CPM_NO_SENSOR` for `CPM_OK` and for an error about no one sensor. The
+/// one output of this API written on an error.
+///
+/// Cost: that of `cpm_map_update_rig` and one store.
+///
+/// Errors: those of `cpm_map_update_rig`; `CPM_E_MISALIGNED` for a
+/// misaligned `sensor` (then not written). The map is unchanged on error.
+///
+/// # Safety
+/// See `docs/FFI.md`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn cpm_map_update_rig_sensor(
+    map: *mut cpm_map,
+    rig: *const cpm_rig,
+    robot: cpm_pose,
+    readings: *const f32,
+    count: usize,
+    report: *mut cpm_rig_update,
+    sensor: *mut usize,
+) -> i32 {
+    if let Err(c) = opt(sensor) {
+        return c;
+    }
+    let mut failed = CPM_NO_SENSOR;
+    // SAFETY: pointers under the contract; checked by the helpers.
+    let status = code(unsafe {
+        (|| {
+            opt(report)?;
+            let rig = get::<cpm_rig>(rig)?;
+            let readings = slice(readings, count)?;
+            let st = get::<cpm_map>(map)?;
+            let u = ops::update_rig_at(view_mut(st)?, rig, robot, readings).map_err(|(c, i)| {
+                failed = i;
+                c
+            })?;
+            put_opt(report, u);
+            Ok(())
+        })()
+    });
+    // SAFETY: `sensor` passed `opt`; writable and unaliased by the contract.
+    unsafe { put_opt(sensor, failed) };
+    status
 }
 
 /// Fuse `src` into `dst` with the paper's Eq. 6 (the same rule as a

@@ -229,11 +229,28 @@ pub(crate) fn update_rig(
     robot: cpm_pose,
     readings: &[f32],
 ) -> Status<cpm_rig_update> {
+    update_rig_at(map, rig, robot, readings).map_err(|(code, _)| code)
+}
+
+/// As [`update_rig`], the error with the index of the sensor it is about
+/// (`cpm::Error::Sensor`), or `CPM_NO_SENSOR`.
+pub(crate) fn update_rig_at(
+    map: AnyMut<'_>,
+    rig: &RigState,
+    robot: cpm_pose,
+    readings: &[f32],
+) -> Result<cpm_rig_update, (i32, usize)> {
     if readings.len() != rig.len() {
-        return Err(CPM_E_READING_COUNT);
+        return Err((CPM_E_READING_COUNT, CPM_NO_SENSOR));
     }
     let pose = cpm::Pose::from(robot);
-    let u = each!(map, AnyMut, mut v => v.update_rig(rig, pose, readings)).map_err(of_error)?;
+    let u = each!(map, AnyMut, mut v => v.update_rig(rig, pose, readings)).map_err(|e| {
+        let sensor = match e {
+            Error::Sensor { index, .. } => index,
+            _ => CPM_NO_SENSOR,
+        };
+        (of_error(e), sensor)
+    })?;
     Ok(cpm_rig_update {
         updated: u.updated,
         off_map: u.off_map,

@@ -1,7 +1,9 @@
 //! The status codes every function returns: `CPM_OK` (0) or a negative
 //! code that says what was wrong. On any error nothing was changed: no
 //! cell, handle or output was written (outputs are written only on
-//! `CPM_OK`).
+//! `CPM_OK`; the one exception is the `sensor` output of
+//! `cpm_map_update_rig_sensor`, written on every return to say which
+//! sensor of the rig an error is about).
 
 use cpm::Error;
 use cpm::link::LinkError;
@@ -87,9 +89,24 @@ pub const CPM_E_LENGTH_OUT_OF_RANGE: i32 = -25;
 /// `cpm::Error::CoordinateOutOfRange`: a map corner or pose too far from
 /// zero for `float` to place cells to 1/128 of a cell.
 pub const CPM_E_COORDINATE_OUT_OF_RANGE: i32 = -26;
+/// `cpm::Error::UnrepresentableClamp`: a compact cell type (`uint16_t`,
+/// `uint8_t`) cannot hold the map's clamp: `lower`/`upper` so close to 0.5
+/// that its codes cannot be told apart in `float` (`cpm_map_place` with
+/// `CPM_CELL_P8` or `CPM_CELL_P16`; the paper's bounds always fit).
+pub const CPM_E_UNREPRESENTABLE_CLAMP: i32 = -27;
+/// `cpm::Error::CellOffWindow`: a global cell index outside a rolling map's
+/// window. No function of this C API has a rolling map yet; the code is
+/// named so that one that does keeps it.
+pub const CPM_E_CELL_OFF_WINDOW: i32 = -28;
 /// A `cpm::Error` this version of the C API does not know by name (a newer
 /// core).
 pub const CPM_E_OTHER: i32 = -29;
+/// `cpm::Error::NotPlaced`: an update of a map not placed in the world yet.
+/// Maps of this C API are placed by `cpm_map_place` before any update, so a
+/// caller sees `CPM_E_HANDLE` for an unplaced handle instead; the code is
+/// kept apart from `CPM_E_CELL_SIZE_MISMATCH` (a pattern built for another
+/// cell size) so that "not placed" is never mistaken for it.
+pub const CPM_E_NOT_PLACED: i32 = -30;
 
 /// `cpm::wire::EncodeError::NotIncreasing`: the changes are not in strictly
 /// increasing index order.
@@ -141,8 +158,8 @@ pub const CPM_E_LINK_OTHER: i32 = -69;
 
 /// The code of a core error.
 pub(crate) fn of_error(e: Error) -> i32 {
-    // A rig's sensor or a scan's beam error is coded by its cause (the C
-    // API reports no index).
+    // A rig's sensor or a scan's beam error is coded by its cause; the
+    // sensor's index reaches C through `cpm_map_update_rig_sensor`.
     match e.cause() {
         Error::NonFinite => CPM_E_NON_FINITE,
         Error::NegativeRange => CPM_E_NEGATIVE_RANGE,
@@ -161,10 +178,9 @@ pub(crate) fn of_error(e: Error) -> i32 {
         Error::InvalidProbability => CPM_E_INVALID_PROBABILITY,
         Error::LengthOutOfRange => CPM_E_LENGTH_OUT_OF_RANGE,
         Error::CoordinateOutOfRange => CPM_E_COORDINATE_OUT_OF_RANGE,
-        // An update of a map not placed yet: the core reported it as a cell
-        // size mismatch before it had a variant of its own; the C API keeps
-        // that code.
-        Error::NotPlaced => CPM_E_CELL_SIZE_MISMATCH,
+        Error::UnrepresentableClamp => CPM_E_UNREPRESENTABLE_CLAMP,
+        Error::CellOffWindow => CPM_E_CELL_OFF_WINDOW,
+        Error::NotPlaced => CPM_E_NOT_PLACED,
         _ => CPM_E_OTHER,
     }
 }
@@ -240,7 +256,10 @@ pub(crate) fn name(code: i32) -> &'static [u8] {
         CPM_E_INVALID_PROBABILITY => b"CPM_E_INVALID_PROBABILITY\0",
         CPM_E_LENGTH_OUT_OF_RANGE => b"CPM_E_LENGTH_OUT_OF_RANGE\0",
         CPM_E_COORDINATE_OUT_OF_RANGE => b"CPM_E_COORDINATE_OUT_OF_RANGE\0",
+        CPM_E_UNREPRESENTABLE_CLAMP => b"CPM_E_UNREPRESENTABLE_CLAMP\0",
+        CPM_E_CELL_OFF_WINDOW => b"CPM_E_CELL_OFF_WINDOW\0",
         CPM_E_OTHER => b"CPM_E_OTHER\0",
+        CPM_E_NOT_PLACED => b"CPM_E_NOT_PLACED\0",
         CPM_E_ENCODE_NOT_INCREASING => b"CPM_E_ENCODE_NOT_INCREASING\0",
         CPM_E_ENCODE_VALUE => b"CPM_E_ENCODE_VALUE\0",
         CPM_E_DECODE_TOO_SHORT => b"CPM_E_DECODE_TOO_SHORT\0",
@@ -261,5 +280,40 @@ pub(crate) fn name(code: i32) -> &'static [u8] {
         CPM_E_LINK_TOO_MANY_CHANGES => b"CPM_E_LINK_TOO_MANY_CHANGES\0",
         CPM_E_LINK_OTHER => b"CPM_E_LINK_OTHER\0",
         _ => b"unknown\0",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each of the core's late variants has a code of its own, with its
+    /// name, apart from the codes it was once folded into.
+    #[test]
+    fn late_variants_have_their_own_codes() {
+        let cases = [
+            (
+                Error::UnrepresentableClamp,
+                CPM_E_UNREPRESENTABLE_CLAMP,
+                &b"CPM_E_UNREPRESENTABLE_CLAMP\0"[..],
+            ),
+            (
+                Error::CellOffWindow,
+                CPM_E_CELL_OFF_WINDOW,
+                b"CPM_E_CELL_OFF_WINDOW\0",
+            ),
+            (Error::NotPlaced, CPM_E_NOT_PLACED, b"CPM_E_NOT_PLACED\0"),
+        ];
+        for (e, want, n) in cases {
+            let got = of_error(e);
+            assert_eq!(got, want, "{e:?}");
+            assert_eq!(name(got), n);
+            assert!(got != CPM_E_OTHER && got != CPM_E_CELL_SIZE_MISMATCH);
+        }
+        let sensor = Error::Sensor {
+            index: 3,
+            fault: cpm::Fault::NegativeRange,
+        };
+        assert_eq!(of_error(sensor), CPM_E_NEGATIVE_RANGE);
     }
 }

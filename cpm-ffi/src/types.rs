@@ -28,6 +28,10 @@ pub const CPM_PAPER_LOWER: f32 = 1.0e-6;
 pub const CPM_PAPER_UPPER: f32 = 0.999_999;
 /// Sensors a `cpm_rig` holds at most.
 pub const CPM_RIG_MAX_SENSORS: usize = 16;
+/// The `sensor` output of `cpm_map_update_rig_sensor` when the status is not
+/// about one sensor of the rig: `SIZE_MAX` (the header's `CPM_NO_SENSOR`
+/// comes from `cbindgen.toml`, as cbindgen cannot write `usize::MAX`).
+pub(crate) const CPM_NO_SENSOR: usize = usize::MAX;
 /// Cells a robot link's update in flight carries at most (and so at most
 /// per packet it sends), and cells `cpm_wire_encode_update` and
 /// `cpm_leader_link_receive` take per packet (they copy them to the stack,

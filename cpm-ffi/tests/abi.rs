@@ -123,6 +123,20 @@ fn a_rig_cycle_through_the_c_api_equals_the_crate() {
             cpm_map_update_rig(&mut *map, &*rig, robot, nan.as_ptr(), 8, &mut report),
             CPM_E_NON_FINITE
         );
+        let mut sensor = 0usize;
+        assert_eq!(
+            cpm_map_update_rig_sensor(
+                &mut *map,
+                &*rig,
+                robot,
+                nan.as_ptr(),
+                8,
+                &mut report,
+                &mut sensor
+            ),
+            CPM_E_NON_FINITE
+        );
+        assert_eq!(sensor, 3, "the refused sensor's index");
         assert!(
             cells.iter().all(|&c| c == 0.5),
             "a rejected cycle changed the map"

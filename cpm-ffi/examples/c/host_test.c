@@ -197,18 +197,40 @@ static void test_updates(void) {
     EXPECT(count == 8);
     memcpy(before, cells, sizeof cells);
     EXPECT_STATUS(cpm_map_update_rig(&map, &rig, AT, readings, 7, &r), CPM_E_READING_COUNT);
+    size_t sensor = 99;
+    EXPECT_STATUS(cpm_map_update_rig_sensor(&map, &rig, AT, readings, 7, &r, &sensor), CPM_E_READING_COUNT);
+    EXPECT(sensor == CPM_NO_SENSOR);
     readings[5] = NAN;
     EXPECT_STATUS(cpm_map_update_rig(&map, &rig, AT, readings, 8, &r), CPM_E_NON_FINITE);
+    EXPECT_STATUS(cpm_map_update_rig_sensor(&map, &rig, AT, readings, 8, &r, &sensor), CPM_E_NON_FINITE);
+    EXPECT(sensor == 5);
+    readings[2] = -1.0f;
+    EXPECT_STATUS(cpm_map_update_rig_sensor(&map, &rig, AT, readings, 8, NULL, &sensor), CPM_E_NEGATIVE_RANGE);
+    EXPECT(sensor == 2);
+    readings[2] = 2.0f;
+    EXPECT_STATUS(cpm_map_update_rig_sensor(&map, &rig, AT, readings, 8, &r, (size_t *)((uint8_t *)&sensor + 1)),
+                  CPM_E_MISALIGNED);
+    EXPECT(sensor == 2);
     EXPECT_STATUS(cpm_map_update_rig(&map, &rig, AT, NULL, 8, &r), CPM_E_NULL);
     EXPECT(memcmp(before, cells, sizeof cells) == 0);
     readings[5] = 0.7f;
+    cpm_rig_update r2;
+    memcpy(before, cells, sizeof cells);
+    EXPECT_STATUS(cpm_map_update_rig_sensor(&map, &rig, AT, readings, 8, &r2, &sensor), CPM_OK);
+    EXPECT(sensor == CPM_NO_SENSOR);
+    memcpy(cells, before, sizeof cells);
     EXPECT_STATUS(cpm_map_update_rig(&map, &rig, AT, readings, 8, &r), CPM_OK);
     EXPECT(r.updated > 0 && r.no_echo == 1);
+    EXPECT(memcmp(&r, &r2, sizeof r) == 0);
 
     /* Compact maps: misaligned 2-byte cells, then a merge across types. */
     EXPECT_STATUS(cpm_map_place(&p16, CPM_CELL_P16, (uint8_t *)p16_cells + 1, 2 * 32 * 32, 32, 32,
                                 0.1f, 0, 0, CPM_PAPER_LOWER, CPM_PAPER_UPPER),
                   CPM_E_MISALIGNED);
+    /* A clamp too narrow for 16-bit codes (a float map takes it). */
+    EXPECT_STATUS(cpm_map_place(&p16, CPM_CELL_P16, p16_cells, sizeof p16_cells, 32, 32, 0.1f, 0,
+                                0, 0.499f, 0.501f),
+                  CPM_E_UNREPRESENTABLE_CLAMP);
     EXPECT_STATUS(cpm_map_place(&p16, CPM_CELL_P16, p16_cells, sizeof p16_cells, 32, 32, 0.1f, 0,
                                 0, CPM_PAPER_LOWER, CPM_PAPER_UPPER),
                   CPM_OK);
@@ -398,6 +420,9 @@ int main(int argc, char **argv) {
     if (argc > 1 && strcmp(argv[1], "dump-pattern") == 0) return dump_pattern();
     EXPECT(strcmp(cpm_status_name(CPM_E_POSE_OFF_MAP), "CPM_E_POSE_OFF_MAP") == 0);
     EXPECT(strcmp(cpm_status_name(12345), "unknown") == 0);
+    EXPECT(strcmp(cpm_status_name(CPM_E_UNREPRESENTABLE_CLAMP), "CPM_E_UNREPRESENTABLE_CLAMP") == 0);
+    EXPECT(strcmp(cpm_status_name(CPM_E_CELL_OFF_WINDOW), "CPM_E_CELL_OFF_WINDOW") == 0);
+    EXPECT(strcmp(cpm_status_name(CPM_E_NOT_PLACED), "CPM_E_NOT_PLACED") == 0);
     test_map_errors();
     test_updates();
     test_wire();
