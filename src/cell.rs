@@ -26,7 +26,7 @@
 //! readings.** Where a reading of occupancy `q` moves a cell by at least
 //! half a code, the code follows Eq. 5; where it moves it by less, that is
 //! where `p(1 − p)·|λ(q)| < s/2` (`λ(q) = ln(q/(1 − q))`, the reading's
-//! log-odds), the code moves one step per reading, faster than the `f32`
+//! evidence weight), the code moves one step per reading, faster than the `f32`
 //! cell. So from unknown, after any number `N` of readings of one `q`
 //! (either side of 0.5), the decoded value is within `p*(q) + s` of the
 //! `f32` value, where `p*` solves `p*(1 − p*) = s / (2|λ(q)|)` (`0.5` if
@@ -47,7 +47,7 @@
 //!   bound stuck against weak contrary evidence (a wall at 0.996 would
 //!   never clear under the laser's free readings): it was not taken.
 //! - contradicting a saturated cell: an `f32` cell on the paper's lower
-//!   bound `1e-6` holds 13.8 of log-odds that no code between 0 (`1e-6`)
+//!   bound `1e-6` holds `|ln(p/(1 − p))|` = 13.8 that no code between 0 (`1e-6`)
 //!   and 1 (`0.0039`) can hold, so occupied readings lift the compact cell
 //!   sooner: from the bound, `q = 0.9` readings take an `f32` cell over 0.5
 //!   in 7 readings and a `P8` cell in 4 (tested). The code has no room for

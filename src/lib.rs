@@ -232,7 +232,7 @@ macro_rules! field_of_view {
             $(
                 let f = match f.with_no_return_at($at) {
                     Ok(f) => f,
-                    Err(_) => panic!("invalid no-return reading (see FieldOfView::with_no_return_at)"),
+                    Err(_) => panic!("invalid cpm::FieldOfView no-return reading (see FieldOfView::with_no_return_at)"),
                 };
             )?
             f
