@@ -320,9 +320,13 @@ proptest! {
     ) {
         let net = Net { loss, dup, max_delay, down_rate: 0.005, leader_restarts, robot_reboots };
         let o = run(seed, robots, 500, net);
+        // Checked on every case, whatever a reboot left to compare.
         prop_assert!(o.worst <= TOL);
-        // Not vacuous: reboots destroy only recent work.
-        prop_assert!(o.compared >= 20, "{} compared, {} excluded", o.compared, o.excluded);
+        // Not vacuous: a case counts towards the 24 only if at least 20
+        // cells survived its reboots to be compared (an early reboot of a
+        // lone robot can leave fewer; such a case is drawn again, and
+        // proptest fails if too many are).
+        prop_assume!(o.compared >= 20, "fewer than 20 cells compared");
         let _ = (o.reboots, o.leader_restarts);
     }
 }
