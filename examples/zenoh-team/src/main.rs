@@ -4,12 +4,17 @@
 //! ```text
 //! cargo run --release --manifest-path examples/zenoh-team/Cargo.toml -- run --robots 5 --seconds 60
 //! cargo run --release --manifest-path examples/zenoh-team/Cargo.toml -- run --table
+//! cargo run --release --manifest-path examples/zenoh-team/Cargo.toml -- run --rolling --table
 //! ```
 
 mod clock;
+mod floor;
+mod frames;
 mod leader;
 mod robot;
+mod rolling;
 mod run;
+mod session;
 mod team;
 mod transport;
 
@@ -78,6 +83,17 @@ struct Common {
     /// Wall-clock seconds before the process gives up.
     #[arg(long)]
     timeout: f64,
+    /// fixed (the paper's arena, shared frame), rolling (roaming robots
+    /// with 64 × 64 windows on the office floor), frames (robots in
+    /// unknown frames).
+    #[arg(long, default_value = "fixed")]
+    mode: String,
+    /// frames: robots wander instead of driving their loops.
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
+    wander: bool,
+    /// frames: seconds between the leader's attempts to place robots.
+    #[arg(long, default_value_t = 10.0)]
+    align_period: f32,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -85,9 +101,10 @@ struct RunArgs {
     /// Robots in the team (up to 5: the paper's scripted loops; more: wandering).
     #[arg(long, default_value_t = 5)]
     robots: usize,
-    /// Simulated seconds each robot maps (5 sonar cycles per second).
-    #[arg(long, default_value_t = 60.0)]
-    seconds: f64,
+    /// Simulated seconds each robot maps (5 sonar cycles per second)
+    /// [default: 60; 600 with --rolling; 120 with --unknown-frames].
+    #[arg(long)]
+    seconds: Option<f64>,
     /// Simulated seconds per wall-clock second.
     #[arg(long)]
     speedup: Option<f64>,
@@ -117,9 +134,28 @@ struct RunArgs {
     /// speed-up + 60].
     #[arg(long)]
     timeout: Option<f64>,
-    /// Run 5, 20 and 100 robots and print one table.
+    /// Run 5, 20 and 100 robots (with --rolling: 5 and 20) and print one
+    /// table.
     #[arg(long)]
     table: bool,
+    /// Robots that roam the 48 m × 32 m office floor holding only a
+    /// 64 × 64 window of 1-byte cells each, paging what leaves to the
+    /// leader's tiled team map (cpm-leader's protocol over Zenoh).
+    #[arg(long)]
+    rolling: bool,
+    /// Robots 2-5 map in their own frames (their start poses, which the
+    /// leader is not told); the leader places each from the maps once they
+    /// overlap enough and keeps it apart until then (at most 5 robots).
+    #[arg(long)]
+    unknown_frames: bool,
+    /// With --unknown-frames: robots wander instead of driving the
+    /// paper's scripted loops.
+    #[arg(long)]
+    wander: bool,
+    /// With --unknown-frames: seconds between the leader's attempts to
+    /// place the robots not placed yet.
+    #[arg(long, default_value_t = 10.0)]
+    align_period: f32,
 }
 
 /// The speed-up when none is given: the 5-robot run takes 6 s of wall time
@@ -180,16 +216,34 @@ fn go(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.command {
         Cmd::Leader { common: c, out } => {
             let limit = timeout(c.timeout)?;
-            let report = leader::run_zenoh(&c.plan(), c.port, &out, limit, || println!("READY"))?;
+            let ready = || println!("READY");
+            let report = match c.mode.as_str() {
+                "fixed" => leader::run_zenoh(&c.plan(), c.port, &out, limit, ready)?,
+                "rolling" => rolling::net::lead_zenoh(&c.plan(), c.port, &out, limit, ready)?,
+                "frames" => {
+                    frames::net::lead_zenoh(&c.plan(), c.align_period, c.port, &out, limit, ready)?
+                }
+                m => return Err(format!("--mode {m}: fixed, rolling or frames").into()),
+            };
             println!("REPORT {report}");
         }
         Cmd::Robot { common: c, ids } => {
             let limit = timeout(c.timeout)?;
-            let report = robot::run_zenoh(&ids, &c.plan(), c.port, c.speedup, limit)?;
+            let report = match c.mode.as_str() {
+                "fixed" => robot::run_zenoh(&ids, &c.plan(), c.port, c.speedup, limit)?,
+                "rolling" => rolling::net::roam_zenoh(&ids, &c.plan(), c.port, c.speedup, limit)?,
+                "frames" => {
+                    frames::net::map_zenoh(&ids, &c.plan(), c.wander, c.port, c.speedup, limit)?
+                }
+                m => return Err(format!("--mode {m}: fixed, rolling or frames").into()),
+            };
             println!("REPORT {report}");
         }
+        Cmd::Run(a) if a.rolling => run_rolling(&a)?,
+        Cmd::Run(a) if a.unknown_frames => run_frames(&a)?,
         Cmd::Run(a) => {
-            if !(a.seconds.is_finite() && a.seconds > 0.0) {
+            let seconds = a.seconds.unwrap_or(60.0);
+            if !(seconds.is_finite() && seconds > 0.0) {
                 return Err("--seconds must be positive".into());
             }
             let teams = if a.table {
@@ -208,9 +262,9 @@ fn go(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 if !(speedup.is_finite() && speedup > 0.0) {
                     return Err("--speedup must be positive".into());
                 }
-                let cycles = (a.seconds * RATE_HZ).round() as u64;
+                let cycles = (seconds * RATE_HZ).round() as u64;
                 let exchange_cycles = (a.exchange_period * RATE_HZ).round() as u64;
-                let limit = timeout(a.timeout.unwrap_or(3.0 * a.seconds / speedup + 60.0))?;
+                let limit = timeout(a.timeout.unwrap_or(3.0 * seconds / speedup + 60.0))?;
                 let setup = run::Setup {
                     plan: plan(n, a.seed, cycles, exchange_cycles, a.packet, a.stagger),
                     speedup,
@@ -236,5 +290,90 @@ fn go(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
+    Ok(())
+}
+
+/// `run --rolling`: 5 and 20 robots with `--table`, else `--robots`.
+fn run_rolling(a: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let seconds = a.seconds.unwrap_or(600.0);
+    if !(seconds.is_finite() && seconds > 0.0) {
+        return Err("--seconds must be positive".into());
+    }
+    let teams = if a.table { vec![5, 20] } else { vec![a.robots] };
+    if teams.iter().any(|&n| n == 0 || n > 256) {
+        return Err("--robots must be 1 to 256 (robot ids are one byte)".into());
+    }
+    let speedup = a.speedup.unwrap_or(DEFAULT_SPEEDUP);
+    if !(speedup.is_finite() && speedup > 0.0) {
+        return Err("--speedup must be positive".into());
+    }
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    let started = Instant::now();
+    let mut rows = Vec::new();
+    for n in teams {
+        let cycles = (seconds * RATE_HZ).round() as u64;
+        let exchange_cycles = (a.exchange_period * RATE_HZ).round() as u64;
+        let setup = rolling::run::Setup {
+            plan: plan(n, a.seed, cycles, exchange_cycles, a.packet, false),
+            speedup,
+            per_process: a.per_process.unwrap_or(if n <= 20 { 1 } else { 25 }),
+            port: a.port,
+            out: a.out.clone(),
+            timeout: timeout(a.timeout.unwrap_or(3.0 * seconds / speedup + 60.0))?,
+        };
+        eprintln!("running {n} rolling robots ...");
+        rows.push(rolling::run::run(&setup)?);
+    }
+    println!(
+        "`zenoh-team {}`, {:.0} s in all:\n",
+        command.join(" "),
+        started.elapsed().as_secs_f64()
+    );
+    print!("{}", rolling::run::table(&rows));
+    println!(
+        "\nThe team maps over Zenoh equal the in-process runs bit for bit (asserted), and every robot's protocol counts equal its in-process twin's (asserted). Pictures in {}/rolling-<N>-robots/.",
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// `run --unknown-frames`: the paper's team (up to 5 robots) in unknown
+/// frames.
+fn run_frames(a: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let seconds = a.seconds.unwrap_or(120.0);
+    if !(seconds.is_finite() && seconds > 0.0) {
+        return Err("--seconds must be positive".into());
+    }
+    if !(1..=5).contains(&a.robots) {
+        return Err("--unknown-frames: --robots must be 1 to 5 (the paper's team)".into());
+    }
+    if !(a.align_period.is_finite() && a.align_period > 0.0) {
+        return Err("--align-period must be a positive number of seconds".into());
+    }
+    let speedup = a.speedup.unwrap_or(DEFAULT_SPEEDUP);
+    if !(speedup.is_finite() && speedup > 0.0) {
+        return Err("--speedup must be positive".into());
+    }
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    let started = Instant::now();
+    let cycles = (seconds * RATE_HZ).round() as u64;
+    let exchange_cycles = (a.exchange_period * RATE_HZ).round() as u64;
+    let setup = frames::run::Setup {
+        plan: plan(a.robots, a.seed, cycles, exchange_cycles, a.packet, false),
+        wander: a.wander,
+        align_period: a.align_period,
+        speedup,
+        port: a.port,
+        out: a.out.clone(),
+        timeout: timeout(a.timeout.unwrap_or(3.0 * seconds / speedup + 120.0))?,
+    };
+    eprintln!("running {} robots in unknown frames ...", a.robots);
+    let tables = frames::run::run(&setup)?;
+    println!(
+        "`zenoh-team {}`, {:.0} s in all:\n",
+        command.join(" "),
+        started.elapsed().as_secs_f64()
+    );
+    print!("{tables}");
     Ok(())
 }

@@ -93,7 +93,9 @@ fn report(rx: &Receiver<String>) -> Result<Value, Box<dyn Error>> {
     Err("a process ended without its report".into())
 }
 
-fn common(plan: &Plan, port: u16, speedup: f64, timeout: Duration) -> Vec<String> {
+/// The command-line arguments every process of a run gets (the plan, the
+/// port, the pacing and the timeout).
+pub fn common(plan: &Plan, port: u16, speedup: f64, timeout: Duration) -> Vec<String> {
     vec![
         format!("--robots={}", plan.robots),
         format!("--seed={}", plan.seed),
@@ -107,22 +109,36 @@ fn common(plan: &Plan, port: u16, speedup: f64, timeout: Duration) -> Vec<String
     ]
 }
 
-/// Run one team: spawn, wait, check, measure.
-pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
-    let plan = setup.plan;
-    let port = match setup.port {
-        Some(p) => p,
-        None => free_port()?,
-    };
+/// What [`launch`] collected from one team's processes.
+pub struct Launched {
+    /// The leader's `REPORT`.
+    pub leader: Value,
+    /// Each robot process's `REPORT`.
+    pub robots: Vec<Value>,
+    /// Robot processes.
+    pub processes: usize,
+    /// Wall-clock seconds from the leader's start to the last exit.
+    pub wall: f64,
+}
+
+/// Spawn the leader (`leader <args> --out <out>`) and the robot processes
+/// (`robot <args> --id k ...`, `per_process` robots each), wait for all of
+/// them (killing the rest at `timeout` or at the first failure) and read
+/// their reports.
+pub fn launch(
+    robots_n: usize,
+    per_process: usize,
+    args: &[String],
+    out: &Path,
+    timeout: Duration,
+) -> Result<Launched, Box<dyn Error>> {
     let exe = std::env::current_exe()?;
-    let out = setup.out.join(format!("{}-robots", plan.robots));
     let started = Instant::now();
-    let args = common(&plan, port, setup.speedup, setup.timeout);
     let mut leader = Command::new(&exe)
         .arg("leader")
-        .args(&args)
+        .args(args)
         .arg("--out")
-        .arg(&out)
+        .arg(out)
         .stdout(Stdio::piped())
         .spawn()?;
     let leader_out = lines(&mut leader)?;
@@ -130,14 +146,15 @@ pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
         Ok(l) if l == "READY" => {}
         other => {
             let _ = leader.kill();
+            let _ = leader.wait();
             return Err(format!("the leader did not start: {other:?}").into());
         }
     }
     let mut robots = Vec::new();
-    let ids: Vec<usize> = (0..plan.robots).collect();
-    for chunk in ids.chunks(setup.per_process.max(1)) {
+    let ids: Vec<usize> = (0..robots_n).collect();
+    for chunk in ids.chunks(per_process.max(1)) {
         let mut cmd = Command::new(&exe);
-        cmd.arg("robot").args(&args);
+        cmd.arg("robot").args(args);
         for k in chunk {
             cmd.arg(format!("--id={k}"));
         }
@@ -148,7 +165,7 @@ pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
     let processes = robots.len();
 
     // Wait for every process, killing the rest at the timeout.
-    let limit = setup.timeout + Duration::from_secs(10);
+    let limit = timeout + Duration::from_secs(10);
     let mut failed = Vec::new();
     let mut children: Vec<&mut Child> = std::iter::once(&mut leader)
         .chain(robots.iter_mut().map(|(c, _)| c))
@@ -186,6 +203,34 @@ pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
         .iter()
         .map(|(_, rx)| report(rx))
         .collect::<Result<Vec<_>, _>>()?;
+    Ok(Launched {
+        leader: leader_report,
+        robots: robot_reports,
+        processes,
+        wall,
+    })
+}
+
+/// The loopback port of a run: the one given or a free one.
+pub fn port(given: Option<u16>) -> Result<u16, Box<dyn Error>> {
+    match given {
+        Some(p) => Ok(p),
+        None => free_port(),
+    }
+}
+
+/// Run one team: spawn, wait, check, measure.
+pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
+    let plan = setup.plan;
+    let port = port(setup.port)?;
+    let out = setup.out.join(format!("{}-robots", plan.robots));
+    let args = common(&plan, port, setup.speedup, setup.timeout);
+    let Launched {
+        leader: leader_report,
+        robots: robot_reports,
+        processes,
+        wall,
+    } = launch(plan.robots, setup.per_process, &args, &out, setup.timeout)?;
 
     // The single-process run of the same plan, and the checks.
     let arena = Arena::paper()?;

@@ -166,3 +166,119 @@ fn lost_updates_and_acks_are_resent_until_the_team_map_is_exact() {
         assert!(reports.iter().all(|r| r.resends > 0 && r.acks < r.packets));
     }
 }
+
+/// Robots on an in-memory link: `n` ends of a lossless network, opened once
+/// each.
+fn opener(ends: Vec<Memory>) -> impl FnMut(u8) -> Result<Memory, Box<dyn Error>> {
+    let mut ends: Vec<Option<Memory>> = ends.into_iter().map(Some).collect();
+    move |k| {
+        ends.get_mut(usize::from(k))
+            .and_then(Option::take)
+            .ok_or_else(|| "opened twice".into())
+    }
+}
+
+#[test]
+fn rolling_robots_over_a_link_give_the_in_process_team_map_bit_for_bit() {
+    use crate::rolling::{Floor, in_process, net, team_cells};
+    // Three roaming robots, 60 simulated seconds at 1000× speed-up.
+    let plan = Plan {
+        robots: 3,
+        seed: 3,
+        cycles: 300,
+        exchange_cycles: 10,
+        packet: 1024,
+        stagger: false,
+    };
+    let (mut lead, ends) = network(plan.robots, 0);
+    let robots = std::thread::spawn(move || {
+        let ids: Vec<u8> = (0..3).collect();
+        net::roam(&ids, &plan, 1000.0, Duration::from_secs(120), opener(ends))
+            .map_err(|e| e.to_string())
+    });
+    let outcome = net::lead(&plan, &mut lead, Duration::from_secs(120)).unwrap();
+    robots.join().unwrap().unwrap();
+    let floor = Floor::new().unwrap();
+    let (leader, team) = in_process(&floor, &plan).unwrap();
+    let reference = team_cells(&floor, &leader).unwrap();
+    assert_eq!(outcome.team.len(), reference.len());
+    let differ = outcome
+        .team
+        .iter()
+        .zip(&reference)
+        .filter(|(a, b)| a.to_bits() != b.to_bits())
+        .count();
+    assert_eq!(differ, 0, "cells differing from the in-process run");
+    // The run went through the protocol: cells left the windows, were
+    // paged back in, and the team map knows a good part of the floor.
+    let known = reference.iter().filter(|&&p| p != 0.5).count();
+    assert!(known > 10_000, "{known} cells known");
+    for (r, m) in outcome.report["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(&team)
+    {
+        let s = m.stats();
+        assert!(s.leaves > 0 && s.paged_in > 0, "{s:?}");
+        assert_eq!(r["bytes"].as_u64(), Some(s.bytes));
+        assert_eq!(r["leaves"].as_u64(), Some(s.leaves));
+        assert_eq!(r["quiet"].as_bool(), Some(true));
+    }
+}
+
+#[test]
+fn a_leader_over_a_link_places_robots_in_unknown_frames_as_the_in_process_one() {
+    use crate::frames::{cells_of, config, net};
+    use cpm_tools::sim::frames::{FramedTeam, Placement};
+    use cpm_tools::sim::world::World;
+    // The paper's five robots wandering for 80 s, each in its own frame.
+    let plan = Plan {
+        robots: 5,
+        seed: 1,
+        cycles: 400,
+        exchange_cycles: 10,
+        packet: 1024,
+        stagger: false,
+    };
+    let (mut lead, ends) = network(plan.robots, 0);
+    let robots = std::thread::spawn(move || {
+        let ids: Vec<u8> = (0..5).collect();
+        net::map(
+            &ids,
+            &plan,
+            true,
+            1000.0,
+            Duration::from_secs(120),
+            opener(ends),
+        )
+        .map_err(|e| e.to_string())
+    });
+    let outcome = net::lead(&plan, 10.0, &mut lead, Duration::from_secs(120)).unwrap();
+    robots.join().unwrap().unwrap();
+    let mut team = FramedTeam::new(config(&plan, true, 10.0), World::paper_arena()).unwrap();
+    team.run_until(80.0).unwrap();
+    let reference = cells_of(&team.team_map().unwrap());
+    assert_eq!(outcome.team.len(), reference.len());
+    assert!(
+        outcome
+            .team
+            .iter()
+            .zip(&reference)
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    );
+    let seats = outcome.report["seats"].as_array().unwrap();
+    for (m, s) in team.members().iter().zip(seats) {
+        let kind = match m.placement {
+            Placement::Reference => "reference",
+            Placement::Apart(_) => "apart",
+            Placement::Candidate { .. } => "candidate",
+            Placement::Placed { .. } => "placed",
+        };
+        assert_eq!(s["placement"]["kind"].as_str(), Some(kind));
+        assert_eq!(s["attempts"].as_u64(), Some(m.attempts as u64));
+    }
+    // Every robot but the first was tried at every attempt it was not
+    // placed by (8 align rounds and the last exchange's).
+    assert!(team.members().iter().skip(1).all(|m| m.attempts > 0));
+}
