@@ -5,6 +5,7 @@
 //! cargo run --release --manifest-path examples/zenoh-team/Cargo.toml -- run --robots 5 --seconds 60
 //! cargo run --release --manifest-path examples/zenoh-team/Cargo.toml -- run --table
 //! cargo run --release --manifest-path examples/zenoh-team/Cargo.toml -- run --rolling --table
+//! cargo run --release --manifest-path examples/zenoh-team/Cargo.toml -- run --unknown-frames --wander
 //! ```
 
 mod clock;

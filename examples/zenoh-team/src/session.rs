@@ -178,7 +178,8 @@ pub struct Served {
 }
 
 /// The leader's loop: start the robots once all have said hello, hand every
-/// update to `update` (its answer, if any, goes back as `Kind::Ack`), end once every robot has reported, or fail at `timeout`.
+/// update to `update` (its answer, if any, goes back as `Kind::Ack`), end
+/// once every robot has reported, or fail at `timeout`.
 pub fn serve<T: Transport>(
     robots: usize,
     link: &mut T,

@@ -527,7 +527,9 @@ impl Placer {
 
     fn align(&mut self, now: f32) -> Result<(), Box<dyn Error>> {
         for i in 1..self.seats.len() {
-            let seat = &self.seats[i];
+            let Some(seat) = self.seats.get(i) else {
+                continue;
+            };
             if !matches!(
                 seat.placement,
                 Placement::Apart(_) | Placement::Candidate { .. }
@@ -539,7 +541,9 @@ impl Placer {
             };
             let started = Instant::now();
             let got = estimate(team, slot, &self.params);
-            let m = &mut self.seats[i];
+            let Some(m) = self.seats.get_mut(i) else {
+                continue;
+            };
             m.attempts += 1;
             m.align_time += started.elapsed();
             m.placement = match (got, m.placement) {
