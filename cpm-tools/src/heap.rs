@@ -84,6 +84,18 @@ impl<C: Cell> HeapGrid<C> {
         self.geometry
     }
 
+    /// The cells, row by row (cell `(ix, iy)` at `iy · width + ix`), as
+    /// `cpm` stores them: to hand a cell over whole (a rolling map's
+    /// page-out and page-in) without a round trip through `f32`.
+    pub fn cells(&self) -> &[C] {
+        &self.cells
+    }
+
+    /// The cells, mutable; see [`HeapGrid::cells`].
+    pub fn cells_mut(&mut self) -> &mut [C] {
+        &mut self.cells
+    }
+
     /// A read-only view.
     ///
     /// # Errors

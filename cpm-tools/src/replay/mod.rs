@@ -118,12 +118,14 @@ mod report;
 mod settings;
 mod sweeps;
 mod walls;
+mod window;
 
 pub use report::{ReplayError, Report, SkipReason, Skipped};
 pub use settings::Settings;
 pub use sweeps::{LogKind, Sweep, Sweeps, detect};
 use walls::EverOccupied;
 pub use walls::WallsKept;
+pub use window::{Difference, Paging, WINDOW_SIZES, compare};
 
 /// Most lines [`Report::skipped`] lists (about 40 MB); the rest are only
 /// counted ([`Report::skipped_total`]).
@@ -165,6 +167,13 @@ pub struct Options {
     /// Largest map side accepted, cells ([`crate::bounds::MAX_SIDE`] at
     /// most).
     pub max_side: usize,
+    /// Map with a robot-centred rolling window of this many cells a side
+    /// (one of [`WINDOW_SIZES`]), recentred on every scan's pose and paged
+    /// out to (and in from) the output map, instead of writing the output
+    /// map directly (the module `window` of this folder says how, and why
+    /// the result is the fixed map's bit for bit when the pattern fits the
+    /// window).
+    pub window: Option<usize>,
 }
 
 impl Default for Options {
@@ -182,6 +191,7 @@ impl Default for Options {
             jumps: JumpRule::DEFAULT,
             bounds: None,
             max_side: crate::bounds::MAX_SIDE,
+            window: None,
         }
     }
 }
@@ -261,7 +271,9 @@ pub fn run_with_cells<C: Cell>(
 
 /// [`run_with_cells`], calling `observe(sweep, map)` after each scan of the
 /// mapping pass with the scan and the map as it now is (to record the
-/// map's growth, [`crate::mcap_out`]).
+/// map's growth, [`crate::mcap_out`]). With [`Options::window`] the map
+/// passed is the rolling window (the output map is written only as cells
+/// leave it).
 ///
 /// # Errors
 /// As [`run`].
@@ -353,6 +365,18 @@ pub fn run_observed<C: Cell>(
         .map_err(ReplayError::Setup)?;
     let mut map: HeapGrid<C> =
         HeapGrid::with_clamp(w, h, geometry, settings.clamp).map_err(ReplayError::Setup)?;
+    // The rolling window on the output map's lattice: its global cell
+    // (gx, gy) is the output's cell (gx, gy).
+    let mut roll = match options.window {
+        None => None,
+        Some(n) => {
+            Some(window::window::<C>(n, geometry, settings.clamp).ok_or(ReplayError::Window(n))?)
+        }
+    };
+    let mut paging = options.window.map(|n| Paging {
+        window: n,
+        ..Paging::default()
+    });
     let mut baseline = if options.baseline {
         let (free, occupied) = options.baseline_log_odds;
         RayMap::with_log_odds(w, h, geometry, free, occupied)
@@ -396,10 +420,10 @@ pub fn run_observed<C: Cell>(
         baseline_seconds: 0.0,
         track_seconds: 0.0,
         total_seconds: 0.0,
+        paging: None,
     };
     let (mut t_update, mut t_base, mut t_track) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
     {
-        let mut view = map.view_mut().map_err(ReplayError::Setup)?;
         for sweep in Sweeps::open(path, kind, options, false)?
             .filter(kept)
             .take(limit)
@@ -418,7 +442,14 @@ pub fn run_observed<C: Cell>(
             r.beams += sweep.readings.len();
 
             let t = Instant::now();
-            let done = update(&mut view, &pattern, &sweep);
+            let done = match (roll.as_mut(), paging.as_mut()) {
+                (Some(roll), Some(paging)) => roll
+                    .recenter(sweep.pose.x, sweep.pose.y, &mut map, paging)
+                    .and_then(|()| update(&mut roll.view_mut(), &pattern, &sweep)),
+                _ => map
+                    .view_mut()
+                    .and_then(|mut view| update(&mut view, &pattern, &sweep)),
+            };
             t_update += t.elapsed();
             match done {
                 Ok(u) => {
@@ -439,7 +470,17 @@ pub fn run_observed<C: Cell>(
             }
 
             let t = Instant::now();
-            let now = view.view();
+            let now = map.view().map_err(ReplayError::Setup)?;
+            // A cell's value: the window's where it is, the output map's
+            // elsewhere (the same lattice).
+            let value = |x: usize, y: usize| match roll.as_ref() {
+                Some(roll) => i32::try_from(x)
+                    .ok()
+                    .zip(i32::try_from(y).ok())
+                    .and_then(|(gx, gy)| roll.probability_global(gx, gy))
+                    .or_else(|| now.probability(x, y)),
+                None => now.probability(x, y),
+            };
             for (b, &m) in sweep.beams.iter().zip(&sweep.readings) {
                 let Measurement::Range(s) = m else { continue };
                 if s < fov.min_range() || s >= range {
@@ -451,7 +492,7 @@ pub fn run_observed<C: Cell>(
                     continue;
                 };
                 let half = (s * spread + 1.5).ceil() as usize;
-                ever.mark_around(cell, half, |x, y| now.probability(x, y));
+                ever.mark_around(cell, half, value);
             }
             t_track += t.elapsed();
 
@@ -480,10 +521,17 @@ pub fn run_observed<C: Cell>(
                 t_track += t.elapsed();
             }
             r.scans += 1;
-            observe(&sweep, &view.view());
+            match roll.as_ref() {
+                Some(roll) => observe(&sweep, &roll.view()),
+                None => observe(&sweep, &map.view().map_err(ReplayError::Setup)?),
+            }
             progress(r.scans, total);
         }
     }
+    if let Some(roll) = roll.as_ref() {
+        roll.flush(&mut map);
+    }
+    r.paging = paging;
     let t = Instant::now();
     r.walls = ever.tally(&map.view().map_err(ReplayError::Setup)?);
     r.baseline_walls = baseline.as_ref().map(|b| base_ever.tally(b));

@@ -110,6 +110,9 @@ pub struct Report<C: Cell = f32> {
     /// and parsing), the pattern, the map, the updates, the tracking and
     /// the baseline.
     pub total_seconds: f64,
+    /// What the rolling window paged ([`super::Options::window`]), if one
+    /// was used.
+    pub paging: Option<super::Paging>,
 }
 
 impl Report {
@@ -134,6 +137,8 @@ pub enum ReplayError {
     /// bad floor), or the pattern does not fit
     /// [`super::MAX_PATTERN_ENTRIES`].
     Setup(cpm::Error),
+    /// [`super::Options::window`] is not one of [`super::WINDOW_SIZES`].
+    Window(usize),
 }
 
 impl fmt::Display for ReplayError {
@@ -143,6 +148,11 @@ impl fmt::Display for ReplayError {
             ReplayError::Bounds(e) => write!(f, "cannot size the map: {e}"),
             ReplayError::NoScans => f.write_str("the log holds no scan"),
             ReplayError::Setup(e) => write!(f, "bad settings: {e}"),
+            ReplayError::Window(n) => write!(
+                f,
+                "a rolling window of {n} cells a side is not compiled in (sizes: {:?})",
+                super::WINDOW_SIZES
+            ),
         }
     }
 }
@@ -153,7 +163,7 @@ impl std::error::Error for ReplayError {
             ReplayError::Read(e) => Some(e),
             ReplayError::Bounds(e) => Some(e),
             ReplayError::Setup(e) => Some(e),
-            ReplayError::NoScans => None,
+            ReplayError::NoScans | ReplayError::Window(_) => None,
         }
     }
 }

@@ -238,6 +238,19 @@ pub struct Args {
     /// free-space agreement are printed.
     #[arg(long, help_heading = "Scoring")]
     pub reference: Option<PathBuf>,
+    /// Map with a robot-centred rolling window of N x N cells (16, 32, 64,
+    /// 128, 256, 512, 640 or 1024), recentred on every scan's pose, whose
+    /// leaving cells are paged out to the output map and paged back in when
+    /// they re-enter: what a small robot's map does. The output is the fixed
+    /// map's bit for bit when the pattern fits the window (N >= 2 x range /
+    /// cell + 2); otherwise it lacks what scans reached beyond the window.
+    #[arg(long, value_name = "N", help_heading = "Rolling map")]
+    pub window: Option<usize>,
+    /// With --window: also replay with the fixed map and print how the two
+    /// differ, cell by cell (cells whose bits differ, cells more than 1e-5
+    /// apart, the largest difference).
+    #[arg(long, requires = "window", help_heading = "Rolling map")]
+    pub check_window: bool,
     /// Output directory.
     #[arg(long, default_value = "out", help_heading = "Output")]
     pub out: PathBuf,
@@ -322,6 +335,7 @@ impl Args {
             jumps: defaults.jumps.with_max_speed(self.max_speed),
             bounds: self.bounds,
             max_side: self.max_side,
+            window: self.window,
             ..defaults
         }
     }

@@ -56,6 +56,11 @@ fn replay_error(log: &Path, e: ReplayError) -> String {
 
 fn run(args: Args) -> Result<ExitCode, String> {
     let options = args.options();
+    if args.window.is_some() && args.mcap_out.is_some() {
+        return Err(
+            "--mcap-out records a fixed map's growth; it cannot be combined with --window".into(),
+        );
+    }
     let bar = ProgressBar::new(0);
     if !std::io::stderr().is_terminal() {
         bar.set_draw_target(ProgressDrawTarget::hidden());
@@ -139,6 +144,23 @@ fn run(args: Args) -> Result<ExitCode, String> {
     }
     if let Some(reference) = &args.reference {
         score::print(reference, &report)?;
+    }
+    if args.check_window {
+        let fixed = replay::run(
+            &args.log,
+            &cpm_tools::replay::Options {
+                window: None,
+                ..options
+            },
+            &mut |_, _| {},
+        )
+        .map_err(|e| replay_error(&args.log, e))?;
+        let d = replay::compare(&fixed.map, &report.map, 1e-5)
+            .map_err(|e| format!("cannot compare the maps: {e}"))?;
+        println!(
+            "window vs fixed map: {} of {} cells differ in their bits, {} more than 1e-5 apart, largest difference {:.3e} (fixed replay {:.3} s)",
+            d.differing, d.cells, d.beyond, d.max, fixed.total_seconds
+        );
     }
     let damaged = report.input_break.is_some() || !report.pose_jumps.is_empty();
     Ok(if args.strict && damaged {

@@ -61,6 +61,17 @@ pub fn print(args: &Args, report: &Report) {
             report.scans
         ));
     }
+    if let Some(p) = &report.paging {
+        println!(
+            "rolling window: {n} x {n} cells, {} moves, {} cells left it, {} paged out, {} paged in, {} dropped outside the map",
+            p.moves,
+            p.cells_left,
+            p.paged_out,
+            p.paged_in,
+            p.dropped,
+            n = p.window
+        );
+    }
     let per_scan = |s: f64| s / report.scans.max(1) as f64 * 1e3;
     println!(
         "time: {:.3} s whole replay ({:.3} s without baseline and wall tracking), update_scan {:.3} ms per scan",
