@@ -124,6 +124,8 @@ pub mod quality;
 pub mod query;
 pub mod rig;
 #[cfg(feature = "rolling")]
+pub mod roam;
+#[cfg(feature = "rolling")]
 pub mod rolling;
 pub mod ros;
 pub mod scan;
