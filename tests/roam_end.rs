@@ -170,3 +170,11 @@ fn a_page_in_restores_a_cell_exactly_and_bad_packets_change_nothing() {
     assert!(end.receive(&good));
     assert_eq!(end.value(1, 1), Some(0.3));
 }
+
+#[test]
+fn sizes_are_as_documented() {
+    // 64 × 64 1-byte cells, 1024 leave records, 64 in flight.
+    let n = core::mem::size_of::<RobotEnd<P8, 64, 64, 1024, 64>>();
+    println!("RobotEnd<P8, 64, 64, 1024, 64>: {n} bytes");
+    assert!(n < 26 * 1024, "{n}");
+}
