@@ -6,6 +6,7 @@
 //! cargo run --release --example firmware_host -- 64      # map side: 32, 64 or 128
 //! cargo run --release --example firmware_host -- 64 p8   # 1-byte cells
 //! cargo run --release --example firmware_host -- rolling  # the rolling script (64 x 64, 1-byte cells)
+//! cargo run --release --example firmware_host -- roam     # the rolling drive on cpm::roam::RobotEnd
 //! ```
 
 use std::io::Write;
@@ -20,6 +21,26 @@ mod script;
 
 #[path = "firmware/src/rolling.rs"]
 mod rolling;
+
+#[path = "firmware/src/roam.rs"]
+mod roam;
+
+/// The roaming script (`examples/firmware/src/roam.rs`) on a boxed robot
+/// end (64 × 64 1-byte cells, the firmware's outbox and update sizes).
+fn run_roam() -> Result<(), cpm::Error> {
+    let sop = script::Sop::new(&script::SONAR, script::CELL, 1)?;
+    let rig = rolling::rig(&sop).ok_or(cpm::Error::RigFull)?;
+    let mut end: Box<roam::End> = Box::new(roam::end());
+    let mut tally = roam::Tally::default();
+    for k in 0..rolling::CYCLES {
+        roam::step(&rig, &mut end, k, &mut tally);
+    }
+    let mut stdout = std::io::stdout().lock();
+    roam::report(&tally, &end, &mut |b| {
+        stdout.write_all(b).expect("write to stdout");
+    });
+    Ok(())
+}
 
 /// The rolling script (`examples/firmware/src/rolling.rs`) on a boxed
 /// 64 × 64 rolling map of 1-byte cells.
@@ -59,6 +80,15 @@ fn run<const S: usize, C: cpm::Cell>() -> Result<(), cpm::Error> {
 fn main() -> ExitCode {
     let side = std::env::args().nth(1).and_then(|a| a.parse().ok());
     let cells = std::env::args().nth(2).unwrap_or_else(|| "f32".to_string());
+    if std::env::args().nth(1).as_deref() == Some("roam") {
+        return match run_roam() {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("roam failed: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     if std::env::args().nth(1).as_deref() == Some("rolling") {
         return match run_rolling() {
             Ok(()) => ExitCode::SUCCESS,

@@ -32,7 +32,12 @@
 // The footprint firmware runs only rig cycles and a merge, and leaves the
 // rest of the script and the instruction clock unused.
 #![cfg_attr(
-    any(feature = "baseline", feature = "footprint", feature = "rolling"),
+    any(
+        feature = "baseline",
+        feature = "footprint",
+        feature = "rolling",
+        feature = "roam"
+    ),
     allow(dead_code, unused_imports)
 )]
 #![no_main]
@@ -43,8 +48,50 @@ mod script;
 
 #[cfg(feature = "footprint")]
 use footprint::run;
-#[cfg(feature = "rolling")]
+#[cfg(feature = "roam")]
+mod roam;
+#[cfg(any(feature = "rolling", feature = "roam"))]
 mod rolling;
+
+/// The robot end of the `roam` firmware (its map, protocol state, outbox).
+#[cfg(feature = "roam")]
+static ROAM: Mutex<RefCell<roam::End>> = Mutex::new(RefCell::new(roam::end()));
+
+/// The roam firmware (`--features roam`): the roaming script of `roam.rs`
+/// (the rolling drive on `cpm::roam::RobotEnd`, paging out to a loopback
+/// leader), its `result:` lines (compared with `firmware_host -- roam`),
+/// and the instructions per cycle.
+#[cfg(feature = "roam")]
+fn run(cs: critical_section::CriticalSection<'_>) -> bool {
+    let Ok(mut end) = ROAM.borrow(cs).try_borrow_mut() else {
+        return false;
+    };
+    let Ok(sop) = cpm::PatternSlice::restore(&script::SPEC, &prebuilt::SOP_VALUES) else {
+        return false;
+    };
+    let Some(rig) = rolling::rig(&sop) else {
+        return false;
+    };
+    let Some(mut clock) = Clock::new() else {
+        return false;
+    };
+    let mut tally = roam::Tally::default();
+    let start = clock.now();
+    for k in 0..rolling::CYCLES {
+        roam::step(&rig, &mut end, k, &mut tally);
+    }
+    let ticks = clock.since(start);
+    roam::report(&tally, &end, &mut |b| out(b));
+    let mut line = Line::new();
+    out(line
+        .str("measure: instructions per roam cycle mean ")
+        .dec64(clock.instructions(ticks) / rolling::CYCLES as u64)
+        .str(" over ")
+        .dec(rolling::CYCLES)
+        .str(" cycles (recentre, link, rig cycle)")
+        .end());
+    true
+}
 
 /// The rolling map of the `rolling` firmware: all-zero bytes, in `.bss`.
 #[cfg(feature = "rolling")]
@@ -135,13 +182,33 @@ const PREBUILT: Option<&[f32]> = None;
 
 // Every static is all-zero bytes (an unplaced grid, an empty pattern, an
 // unborrowed RefCell), so each goes to .bss: RAM, no flash.
-#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
+#[cfg(not(any(
+    feature = "baseline",
+    feature = "footprint",
+    feature = "rolling",
+    feature = "roam"
+)))]
 static MAP: Mutex<RefCell<Map>> = Mutex::new(RefCell::new(Map::unplaced()));
-#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
+#[cfg(not(any(
+    feature = "baseline",
+    feature = "footprint",
+    feature = "rolling",
+    feature = "roam"
+)))]
 static TEAM: Mutex<RefCell<Map>> = Mutex::new(RefCell::new(Map::unplaced()));
-#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
+#[cfg(not(any(
+    feature = "baseline",
+    feature = "footprint",
+    feature = "rolling",
+    feature = "roam"
+)))]
 static WINDOW: Mutex<RefCell<Window>> = Mutex::new(RefCell::new(Window::unplaced()));
-#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
+#[cfg(not(any(
+    feature = "baseline",
+    feature = "footprint",
+    feature = "rolling",
+    feature = "roam"
+)))]
 static SOP: Mutex<RefCell<script::Sop>> = Mutex::new(RefCell::new(script::Sop::empty()));
 
 #[entry]
@@ -163,7 +230,12 @@ fn out(bytes: &[u8]) {
     }
 }
 
-#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
+#[cfg(not(any(
+    feature = "baseline",
+    feature = "footprint",
+    feature = "rolling",
+    feature = "roam"
+)))]
 fn run(cs: critical_section::CriticalSection<'_>) -> bool {
     let (Ok(mut sop), Ok(mut map), Ok(mut window), Ok(mut team)) = (
         SOP.borrow(cs).try_borrow_mut(),
@@ -339,7 +411,12 @@ fn run(cs: critical_section::CriticalSection<'_>) -> bool {
 const FRESH_CYCLES: u64 = 5;
 
 /// One rig cycle, not inlined so that its stack is its own frame and below.
-#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
+#[cfg(not(any(
+    feature = "baseline",
+    feature = "footprint",
+    feature = "rolling",
+    feature = "roam"
+)))]
 #[inline(never)]
 fn one_cycle(
     rig: &cpm::Rig<'_, 8>,
@@ -351,7 +428,12 @@ fn one_cycle(
 }
 
 /// One single-sensor reading, not inlined (as [`one_cycle`]).
-#[cfg(not(any(feature = "baseline", feature = "footprint", feature = "rolling")))]
+#[cfg(not(any(
+    feature = "baseline",
+    feature = "footprint",
+    feature = "rolling",
+    feature = "roam"
+)))]
 #[inline(never)]
 fn one_reading(sop: &script::Sop, map: &mut Window, sensor: cpm::Pose, reading: f32) -> bool {
     map.update(sop, sensor, reading).is_ok()
