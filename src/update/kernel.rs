@@ -179,6 +179,8 @@ pub(super) fn apply_axis<C: Cell>(
 ) -> Update {
     if FIXED_GRID_COPY && grid.layout().is_fixed() {
         apply_axis_on::<C, false>(pattern, grid, sensor, rotation, reading)
+    } else if FIXED_GRID_COPY {
+        apply_axis_ring(pattern, grid, sensor, rotation, reading)
     } else {
         apply_axis_on::<C, true>(pattern, grid, sensor, rotation, reading)
     }
@@ -225,9 +227,12 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
 
     if FIXED_GRID_COPY {
-        // Hosts and ARMv7-M: a run across the seam in a second pass of
-        // the run loop inside its line (x86 `rolling10` 48,345
-        // instructions per cycle; with the resumed lines below 51,000).
+        // Hosts and ARMv7-M. A rolling window there is scanned by
+        // `apply_axis_ring`, so with `RING` this copy is not reached; it
+        // kept the run across the seam in a second pass of the run loop
+        // inside its line (x86 `rolling10` 48,319 instructions per cycle,
+        // `apply_axis_ring` 48,125 in the same build). The fixed grid's
+        // copy is left as it was.
         for line in first..=last {
             let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
                 continue;
@@ -364,6 +369,146 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
         }
     }
     update
+}
+
+/// The axis scan of a rolling window on hosts and ARMv7-M
+/// ([`FIXED_GRID_COPY`]): [`ring_passes`]. A function of its own, not a
+/// branch of [`apply_axis_on`]: in there, it took the fixed grid's copy
+/// to 46,196 x86 instructions per `rig_cycles` cycle instead of 44,125
+/// (the same source for that copy, compiled otherwise).
+fn apply_axis_ring<C: Cell>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+) -> Update {
+    let (mut update, bands) = start(pattern, reading);
+    let Some(bands) = bands else {
+        return update;
+    };
+    let layout = *grid.layout();
+    let clamp = layout.clamp;
+    let (scan, first, last) = Scan::new::<true>(pattern, &layout, sensor, rotation, &bands);
+    let along_x = scan.run.stride == 1;
+    let offsets = (
+        axis_offsets(&layout, along_x),
+        ring_offsets(&layout, along_x),
+    );
+    ring_passes(
+        &scan,
+        grid.cells_mut(),
+        &clamp,
+        (first, last),
+        offsets,
+        &mut update,
+    );
+    update
+}
+
+/// A rolling window's axis scan (see [`crate::rolling`]): the ring wraps
+/// at most once on each axis, so the window is at most four rectangles
+/// (2 × 2), each contiguous in the buffer (slot = global index + a
+/// constant). The lines are taken in at most two bands, each with its own
+/// row base (no ring arithmetic per line); within a line, the run is cut
+/// at the run axis's seam, one compare, and only a run across it pays a
+/// second span. Each line's run bounds are formed once. The lines off the
+/// window are counted, not walked. The same cells in the same order as the
+/// fixed grid's loop on the window's global indices, so the same bits.
+#[inline(always)]
+fn ring_passes<C: Cell>(
+    scan: &Scan<'_>,
+    cells: &mut [C],
+    clamp: &Clamp,
+    (first, last): (i32, i32),
+    ((run_lo, line_lo), (run_ring, line_ring)): ((i32, i32), (i32, i32)),
+    update: &mut Update,
+) {
+    let (run_len, line_len) = (scan.run.len, scan.line.len);
+    let line_stride = scan.line.stride;
+    let (run_last, line_last) = (run_lo + run_len - 1, line_lo + line_len - 1);
+    // Lines off the window: counted by the length of their runs. `lo..=hi`
+    // lies within `slack` cells of the window, so no sum overflows.
+    let mut off = 0usize;
+    for (la, lb) in [
+        (first, last.min(line_lo - 1)),
+        (first.max(line_last + 1), last),
+    ] {
+        let mut line = la;
+        while line <= lb {
+            if let Some((lo, hi)) = scan.run_range::<true>(line, run_lo) {
+                off += (hi - lo + 1) as usize;
+            }
+            line += 1;
+        }
+    }
+    // The seams: the first global index whose slot wraps to 0 (past the
+    // window's end if the ring is not turned on that axis), and the shift
+    // from a global index to its slot before and after the seam.
+    let (run_seam, line_seam) = (run_last + 1 - run_ring, line_last + 1 - line_ring);
+    let (run_shift, line_shift) = (run_ring - run_lo, line_ring - line_lo);
+    let (rs_lo, rs_hi) = (run_shift, run_shift - run_len);
+    let bands = [
+        (first.max(line_lo), last.min(line_seam - 1), line_shift),
+        (
+            first.max(line_seam),
+            last.min(line_last),
+            line_shift - line_len,
+        ),
+    ];
+    for (la, lb, ls) in bands {
+        let base = (ls as usize).wrapping_mul(line_stride as usize);
+        for line in la..=lb {
+            let Some((lo, hi)) = scan.run_range::<true>(line, run_lo) else {
+                continue;
+            };
+            let (a, b) = (lo.max(run_lo), hi.min(run_last));
+            if lo < a || hi > b {
+                let on_map = if a <= b { b - a + 1 } else { 0 };
+                off += (hi - lo + 1 - on_map) as usize;
+            }
+            if a > b {
+                continue;
+            }
+            let row = base.wrapping_add((line as usize).wrapping_mul(line_stride as usize));
+            // A run on one side of the seam is one span; a run across it,
+            // the span before the seam and the rest.
+            if a >= run_seam || b < run_seam {
+                let rs = if a < run_seam { rs_lo } else { rs_hi };
+                update.updated += ring_span(scan, cells, clamp, (line, row), (a, b), rs);
+            } else {
+                update.updated +=
+                    ring_span(scan, cells, clamp, (line, row), (a, run_seam - 1), rs_lo);
+                update.updated += ring_span(scan, cells, clamp, (line, row), (run_seam, b), rs_hi);
+            }
+        }
+    }
+    update.off_map = update.off_map.wrapping_add(off);
+}
+
+/// Fuse cells `a..=b` of line `line` of a rolling window, whose row
+/// starts at buffer index `row` and whose run slots are the global run
+/// indices plus `rs` (see [`ring_passes`]).
+#[inline(always)]
+fn ring_span<C: Cell>(
+    scan: &Scan<'_>,
+    cells: &mut [C],
+    clamp: &Clamp,
+    (line, row): (i32, usize),
+    (a, b): (i32, i32),
+    rs: i32,
+) -> usize {
+    let run_stride = scan.run.stride as usize;
+    let begin = row.wrapping_add((a.wrapping_add(rs) as usize).wrapping_mul(run_stride));
+    let end = row.wrapping_add((b.wrapping_add(rs) as usize).wrapping_mul(run_stride));
+    let Some(span) = cells.get_mut(begin..=end) else {
+        return 0;
+    };
+    scan.fuse_run(
+        span.iter_mut().step_by(run_stride.max(1)),
+        scan.at(line, a),
+        clamp,
+    )
 }
 
 /// `s mod len` for `s` in `0..2·len`: a ring slot from a global index
