@@ -598,3 +598,79 @@ pub(super) fn apply_lattice<C: Cell, const KNIGHT: bool>(
     }
     update
 }
+
+/// The rolling window's loop ([`apply_axis_ring`]) against the ring
+/// arithmetic in the line loop it replaced on hosts
+/// (`apply_axis_on::<C, true>`, still the Cortex-M0's): the same
+/// [`Update`] (cells given evidence and off-map counts) and the same bits,
+/// on windows at many offsets and ring turns, for sensors inside, near and
+/// beyond the window's edges.
+#[cfg(all(test, feature = "rolling"))]
+#[test]
+fn ring_loop_matches_the_seam_split_loop() {
+    use crate::{FieldOfView, Geometry, Pattern, RollingGrid};
+    extern crate std;
+    use std::boxed::Box;
+    let fovs = [
+        FieldOfView::POLAROID_6500,
+        FieldOfView::new(3.0, 1.0f32.to_radians(), 0.0).unwrap(),
+        FieldOfView::new(1.0, core::f32::consts::PI, 0.0).unwrap(),
+    ];
+    let cs = 0.1f32;
+    let geo = Geometry::new(cs, -0.3, 0.2).unwrap();
+    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = move |n: u64| {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        s % n
+    };
+    // Readings that fused cells, that counted off-map cells, and windows
+    // whose ring was turned on both axes.
+    let (mut fused, mut off, mut turned) = (0, 0, 0);
+    for fov in fovs {
+        let p: Box<Pattern<8000>> = Box::new(Pattern::new(&fov, cs, 1).unwrap());
+        let pr = p.pattern_ref();
+        for _ in 0..40 {
+            let mut a: Box<RollingGrid<48, 40, f32>> = Box::new(RollingGrid::new(geo));
+            let mut b: Box<RollingGrid<48, 40, f32>> = Box::new(RollingGrid::new(geo));
+            let start = (next(400) as i32 - 200, next(400) as i32 - 200);
+            let shift = (next(96) as i32 - 48, next(80) as i32 - 40);
+            let end = (start.0 + shift.0, start.1 + shift.1);
+            for g in [&mut a, &mut b] {
+                g.move_window(start.0, start.1, |_, _, _| {}).unwrap();
+                g.move_window(end.0, end.1, |_, _, _| {}).unwrap();
+            }
+            if shift.0 % 48 != 0 && shift.1 % 40 != 0 {
+                turned += 1;
+            }
+            for _ in 0..12 {
+                // Sensor within about a quarter window beyond each edge.
+                let fx = next(72) as f32 - 12.0;
+                let fy = next(60) as f32 - 10.0;
+                let sensor = Pose::new(
+                    -0.3 + cs * (end.0 as f32 + fx + 0.37),
+                    0.2 + cs * (end.1 as f32 + fy + 0.61),
+                    next(6283) as f32 * 1e-3,
+                );
+                let range = fov.max_range() * next(130) as f32 / 100.0;
+                let reading = Reading::new(range, &pr.meta.fov).unwrap();
+                let rotation = sincos(sensor.theta);
+                let ua = apply_axis_ring(&pr, &mut a.view_mut(), &sensor, rotation, reading);
+                let ub =
+                    apply_axis_on::<f32, true>(&pr, &mut b.view_mut(), &sensor, rotation, reading);
+                assert_eq!(ua, ub, "{sensor:?} range {range} window {end:?}");
+                fused += usize::from(ua.updated > 0);
+                off += usize::from(ua.off_map > 0);
+            }
+            let (va, vb) = (a.view(), b.view());
+            for ((x, y, pa), (_, _, pb)) in va.iter().zip(vb.iter()) {
+                assert_eq!(pa.to_bits(), pb.to_bits(), "cell ({x}, {y})");
+            }
+        }
+    }
+    assert!(
+        fused > 600 && off > 200 && turned > 60,
+        "{fused} {off} {turned}"
+    );
+}
