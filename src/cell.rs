@@ -122,6 +122,19 @@ pub trait Cell: Copy + PartialEq + core::fmt::Debug + sealed::Sealed {
     fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool {
         pushes_past(self.on_lower(clamp), self.on_upper(clamp), reading)
     }
+    /// The cell fused with a reading that carries evidence (`reading !=
+    /// 0.5`, in `[0, 1]`): Eq. 5 and the clamp on the read value, written
+    /// back ([`Cell::write`]). With the `p8-quantised` feature a [`P8`]
+    /// cell under [`Clamp::PAPER`] takes it from a table instead, one
+    /// lookup per cell for the reading's evidence quantised to one of 28
+    /// levels (`evidence_tables`, 14,336 bytes of flash; accuracy in the
+    /// module docs and `docs/CELLS.md`). The update loops' step; merges
+    /// (Eq. 6) keep the formula.
+    #[inline(always)]
+    fn fused_evidence(self, reading: f32, clamp: &Clamp) -> Self {
+        let was = self.read(clamp);
+        Self::write(clamp.fuse_evidence(was, reading), self, was, clamp)
+    }
 }
 
 impl Cell for f32 {
@@ -189,8 +202,7 @@ pub(crate) fn fuse_evidence<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
 /// bound a reading pushes against).
 #[inline(always)]
 pub(crate) fn fuse_evidence_unskipped<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
-    let was = cell.read(clamp);
-    *cell = C::write(clamp.fuse_evidence(was, q), *cell, was, clamp);
+    *cell = cell.fused_evidence(q, clamp);
 }
 
 /// Shared quantizer of the compact cells: `M` codes on each side of 0.5.
@@ -202,7 +214,7 @@ fn decode(k: u32, m: u32, clamp: &Clamp) -> f32 {
 /// [`decode`] with the bounds `lo`, `hi` given: a `const fn`, so that the
 /// tables below come out of the same arithmetic.
 #[inline(always)]
-const fn decode_in(k: u32, m: u32, lo: f32, hi: f32) -> f32 {
+pub(crate) const fn decode_in(k: u32, m: u32, lo: f32, hi: f32) -> f32 {
     if k == m {
         0.5
     } else if k < m {
@@ -252,7 +264,7 @@ fn encode(p: f32, old: u32, was: f32, m: u32, clamp: &Clamp) -> u32 {
 /// encoder's arithmetic, a `const fn` for the tables below. Monotone in
 /// `p` (each operation is), which the threshold table relies on.
 #[inline(always)]
-const fn nearest_in(p: f32, m: u32, lo: f32, hi: f32) -> u32 {
+pub(crate) const fn nearest_in(p: f32, m: u32, lo: f32, hi: f32) -> u32 {
     let mf = m as f32;
     let x = if p.is_nan() {
         mf
@@ -271,7 +283,7 @@ const fn nearest_in(p: f32, m: u32, lo: f32, hi: f32) -> u32 {
 /// Rounding toward the evidence: the nearest code `k` moved one step
 /// toward `p` when it is the old code although `p != was`.
 #[inline(always)]
-fn toward(k: u32, old: u32, p: f32, was: f32, m: u32) -> u32 {
+pub(crate) const fn toward(k: u32, old: u32, p: f32, was: f32, m: u32) -> u32 {
     if k == old && p != was {
         if p > was && k < 2 * m {
             k + 1
@@ -358,6 +370,15 @@ impl Cell for P8 {
     }
 
     #[inline(always)]
+    fn fused_evidence(self, reading: f32, clamp: &Clamp) -> Self {
+        if P8_QUANTISED && is_paper(clamp) {
+            return P8(crate::evidence_tables::fuse(self.0, reading));
+        }
+        let was = self.read(clamp);
+        Self::write(clamp.fuse_evidence(was, reading), self, was, clamp)
+    }
+
+    #[inline(always)]
     fn on_lower(self, _clamp: &Clamp) -> bool {
         self.0 == 0
     }
@@ -383,6 +404,12 @@ impl Cell for P8 {
 /// on the M0 (the tables' 2,048 and 344 of code), over its 12,288-byte
 /// goal, hence a feature (RISC-V 14,972 → 17,532).
 const P8_TABLES: bool = crate::bayes::SOFT_FLOAT && cfg!(feature = "p8-tables");
+
+/// Whether [`P8`] cells under the paper's clamp fuse a reading's evidence
+/// by table (`evidence_tables`), on every target: the `p8-quantised`
+/// feature. It changes the maps' bits (the evidence is quantised), so it
+/// is the same on hosts and microcontrollers.
+const P8_QUANTISED: bool = cfg!(feature = "p8-quantised");
 
 /// Whether `clamp` is [`Clamp::PAPER`], on the bits: two integer
 /// comparisons.

@@ -113,6 +113,8 @@ pub mod bayes;
 pub mod cell;
 pub mod classify;
 pub mod error;
+#[cfg(feature = "p8-quantised")]
+mod evidence_tables;
 pub mod exchange;
 pub mod fov;
 pub mod grid;
