@@ -371,7 +371,11 @@ impl Cell for P8 {
 
     #[inline(always)]
     fn fused_evidence(self, reading: f32, clamp: &Clamp) -> Self {
-        if P8_QUANTISED && is_paper(clamp) {
+        // With `p8-quantised`, on every target (it changes the maps' bits,
+        // so hosts and microcontrollers must agree): the quantised
+        // evidence's table (`evidence_tables`).
+        #[cfg(feature = "p8-quantised")]
+        if is_paper(clamp) {
             return P8(crate::evidence_tables::fuse(self.0, reading));
         }
         let was = self.read(clamp);
@@ -404,12 +408,6 @@ impl Cell for P8 {
 /// on the M0 (the tables' 2,048 and 344 of code), over its 12,288-byte
 /// goal, hence a feature (RISC-V 14,972 → 17,532).
 const P8_TABLES: bool = crate::bayes::SOFT_FLOAT && cfg!(feature = "p8-tables");
-
-/// Whether [`P8`] cells under the paper's clamp fuse a reading's evidence
-/// by table (`evidence_tables`), on every target: the `p8-quantised`
-/// feature. It changes the maps' bits (the evidence is quantised), so it
-/// is the same on hosts and microcontrollers.
-const P8_QUANTISED: bool = cfg!(feature = "p8-quantised");
 
 /// Whether `clamp` is [`Clamp::PAPER`], on the bits: two integer
 /// comparisons.
