@@ -54,9 +54,21 @@
 //!   that evidence; a clamp nearer 0.5 (`Clamp::new(0.01, 0.99)`) shrinks
 //!   the gap.
 //!
-//! On the shared real logs none of this shows: a `P8` map keeps 99.99 % of
-//! the `f32` map's free cells and 99.4–99.9 % of its occupied ones, at
+//! On the shared real logs none of this shows: a `P8` map keeps 99.98 % of
+//! the `f32` map's free cells and 99.3–99.7 % of its occupied ones, at
 //! the same F1 within 0.001 (`docs/CELLS.md`).
+//!
+//! **Quantised evidence by table** (the `p8-quantised` feature, every
+//! target): a `P8` cell under the paper's clamp fuses a reading by one
+//! lookup in a 256-byte table of next codes for the reading's evidence
+//! weight quantised to one of 28 levels a side (14,336 bytes of flash).
+//! It is the `P8` cell fed the level's representative `q̂`, so the bound
+//! above holds for `q̂`, plus `0.029` for the quantisation: within
+//! `p*(q̂) + s + 0.029` of the `f32` cell fed `q` (property-tested; on the
+//! real logs 99.97 % of the free cells and 98.7–99.3 % of the occupied
+//! ones kept, at the same F1 within 0.001; `docs/CELLS.md`). The
+//! Cortex-M0's fresh-map rig cycle goes from 367,350 to 298,500
+//! instructions.
 //!
 //! **Which clamps a compact cell can represent** ([`Cell::represents`]):
 //! both bounds at least `M · 2⁻²³` from 0.5 (`1.5e-5` for `P8`, `3.9e-3`
