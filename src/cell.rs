@@ -67,7 +67,7 @@
 //! `p*(q̂) + s + 0.029` of the `f32` cell fed `q` (property-tested; on the
 //! real logs 99.97 % of the free cells and 98.7–99.3 % of the occupied
 //! ones kept, at the same F1 within 0.001; `docs/CELLS.md`). The
-//! Cortex-M0's fresh-map rig cycle goes from 367,350 to 298,500
+//! Cortex-M0's fresh-map rig cycle goes from 367,350 to 298,850
 //! instructions.
 //!
 //! **Which clamps a compact cell can represent** ([`Cell::represents`]):

@@ -250,11 +250,12 @@ pub(crate) fn representative(q: f32) -> Option<f32> {
 }
 
 /// Fuse a reading `q` in `[0, 1]` into the `P8` code `code` under the
-/// paper's clamp, by table. `q = 0.5` leaves the code; 0 and 1 store the
-/// bounds' codes, as the formula does.
+/// paper's clamp, by table. `q = 0.5` leaves the code; 0 (and `-0.0`) and 1
+/// store the bounds' codes, as the formula does.
 #[inline(always)]
 pub(crate) fn fuse(code: u8, q: f32) -> u8 {
-    let b = q.to_bits();
+    // `-0.0` as 0 (the formula stores the lower bound for it too).
+    let b = q.to_bits() & 0x7fff_ffff;
     let k = usize::from(code);
     if b < HALF {
         if b == 0 {
@@ -350,6 +351,9 @@ mod tests {
         }
         for k in 0..=255u8 {
             assert_eq!(fuse(k, 0.0), 0);
+            assert_eq!(fuse(k, -0.0), 0);
+            let was = P8(k).read(&c);
+            assert_eq!(P8::write(c.fuse_evidence(was, -0.0), P8(k), was, &c).0, 0);
             assert_eq!(fuse(k, 1.0), 254);
             assert_eq!(fuse(k, 0.5), k);
         }
