@@ -32,7 +32,7 @@
 //! property test, with long runs of weak evidence both ways.
 //!
 //! **Cost.** 28 × 256 bytes a side, 14,336 bytes of flash (the tables) and
-//! 384 of edges; per fused cell about 30 instructions on a Cortex-M0 in
+//! 256 of edges; per fused cell about 30 instructions on a Cortex-M0 in
 //! place of about 300 (see `docs/CELLS.md`).
 
 use crate::bayes::{PAPER_LOWER, PAPER_UPPER};
