@@ -32,8 +32,10 @@
 //! property test, with long runs of weak evidence both ways.
 //!
 //! **Cost.** 28 × 256 bytes a side, 14,336 bytes of flash (the tables) and
-//! 256 of edges; per fused cell about 30 instructions on a Cortex-M0 in
-//! place of about 300 (see `docs/CELLS.md`).
+//! 256 of edges; on a Cortex-M0 the fuse of a touched cell (band test,
+//! level search, load) takes about 50 instructions in place of about 300
+//! (5.5 % of a fresh-map rig cycle of the firmware script instead of
+//! 23.9 %, from a QEMU trace: `docs/CELLS.md`).
 
 use crate::bayes::{PAPER_LOWER, PAPER_UPPER};
 use crate::cell::{decode_in, nearest_in, toward};
