@@ -739,7 +739,20 @@ mod tests {
             }
             let mut step = cell;
             fuse_evidence(&mut step, q, c);
-            assert_eq!(step, full, "{cell:?} {q}");
+            // The skip stores what the unskipped step stores, on every
+            // build; the unskipped step is the full step's formula except
+            // for `P8` under `p8-quantised`, where it is the table of the
+            // quantised evidence (tested against the formula for each
+            // level's representative in `evidence_tables`).
+            if cell.stays_on_bound(q, c) {
+                assert_eq!(step, cell, "{cell:?} {q}");
+            }
+            let mut unskipped = cell;
+            fuse_evidence_unskipped(&mut unskipped, q, c);
+            assert_eq!(step, unskipped, "{cell:?} {q}");
+            if C::BYTES != 1 || !cfg!(feature = "p8-quantised") {
+                assert_eq!(step, full, "{cell:?} {q}");
+            }
         }
         let mut on_bound = 0;
         for q in [0.0f32, 0.2, 0.4999, 0.5001, 0.8, 1.0] {
