@@ -54,9 +54,21 @@
 //!   that evidence; a clamp nearer 0.5 (`Clamp::new(0.01, 0.99)`) shrinks
 //!   the gap.
 //!
-//! On the shared real logs none of this shows: a `P8` map keeps 99.99 % of
-//! the `f32` map's free cells and 99.4–99.9 % of its occupied ones, at
+//! On the shared real logs none of this shows: a `P8` map keeps 99.98 % of
+//! the `f32` map's free cells and 99.3–99.7 % of its occupied ones, at
 //! the same F1 within 0.001 (`docs/CELLS.md`).
+//!
+//! **Quantised evidence by table** (the `p8-quantised` feature, every
+//! target): a `P8` cell under the paper's clamp fuses a reading by one
+//! lookup in a 256-byte table of next codes for the reading's evidence
+//! weight quantised to one of 28 levels a side (14,336 bytes of flash).
+//! It is the `P8` cell fed the level's representative `q̂`, so the bound
+//! above holds for `q̂`, plus `0.029` for the quantisation: within
+//! `p*(q̂) + s + 0.029` of the `f32` cell fed `q` (property-tested; on the
+//! real logs 99.97 % of the free cells and 98.7–99.3 % of the occupied
+//! ones kept, at the same F1 within 0.001; `docs/CELLS.md`). The
+//! Cortex-M0's fresh-map rig cycle goes from 367,350 to 298,850
+//! instructions.
 //!
 //! **Which clamps a compact cell can represent** ([`Cell::represents`]):
 //! both bounds at least `M · 2⁻²³` from 0.5 (`1.5e-5` for `P8`, `3.9e-3`
@@ -121,6 +133,19 @@ pub trait Cell: Copy + PartialEq + core::fmt::Debug + sealed::Sealed {
     #[inline(always)]
     fn stays_on_bound(self, reading: f32, clamp: &Clamp) -> bool {
         pushes_past(self.on_lower(clamp), self.on_upper(clamp), reading)
+    }
+    /// The cell fused with a reading that carries evidence (`reading !=
+    /// 0.5`, in `[0, 1]`): Eq. 5 and the clamp on the read value, written
+    /// back ([`Cell::write`]). With the `p8-quantised` feature a [`P8`]
+    /// cell under [`Clamp::PAPER`] takes it from a table instead, one
+    /// lookup per cell for the reading's evidence quantised to one of 28
+    /// levels (`evidence_tables`, 14,336 bytes of flash; accuracy in the
+    /// module docs and `docs/CELLS.md`). The update loops' step; merges
+    /// (Eq. 6) keep the formula.
+    #[inline(always)]
+    fn fused_evidence(self, reading: f32, clamp: &Clamp) -> Self {
+        let was = self.read(clamp);
+        Self::write(clamp.fuse_evidence(was, reading), self, was, clamp)
     }
 }
 
@@ -189,8 +214,7 @@ pub(crate) fn fuse_evidence<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
 /// bound a reading pushes against).
 #[inline(always)]
 pub(crate) fn fuse_evidence_unskipped<C: Cell>(cell: &mut C, q: f32, clamp: &Clamp) {
-    let was = cell.read(clamp);
-    *cell = C::write(clamp.fuse_evidence(was, q), *cell, was, clamp);
+    *cell = cell.fused_evidence(q, clamp);
 }
 
 /// Shared quantizer of the compact cells: `M` codes on each side of 0.5.
@@ -202,7 +226,7 @@ fn decode(k: u32, m: u32, clamp: &Clamp) -> f32 {
 /// [`decode`] with the bounds `lo`, `hi` given: a `const fn`, so that the
 /// tables below come out of the same arithmetic.
 #[inline(always)]
-const fn decode_in(k: u32, m: u32, lo: f32, hi: f32) -> f32 {
+pub(crate) const fn decode_in(k: u32, m: u32, lo: f32, hi: f32) -> f32 {
     if k == m {
         0.5
     } else if k < m {
@@ -252,7 +276,7 @@ fn encode(p: f32, old: u32, was: f32, m: u32, clamp: &Clamp) -> u32 {
 /// encoder's arithmetic, a `const fn` for the tables below. Monotone in
 /// `p` (each operation is), which the threshold table relies on.
 #[inline(always)]
-const fn nearest_in(p: f32, m: u32, lo: f32, hi: f32) -> u32 {
+pub(crate) const fn nearest_in(p: f32, m: u32, lo: f32, hi: f32) -> u32 {
     let mf = m as f32;
     let x = if p.is_nan() {
         mf
@@ -271,7 +295,7 @@ const fn nearest_in(p: f32, m: u32, lo: f32, hi: f32) -> u32 {
 /// Rounding toward the evidence: the nearest code `k` moved one step
 /// toward `p` when it is the old code although `p != was`.
 #[inline(always)]
-fn toward(k: u32, old: u32, p: f32, was: f32, m: u32) -> u32 {
+pub(crate) const fn toward(k: u32, old: u32, p: f32, was: f32, m: u32) -> u32 {
     if k == old && p != was {
         if p > was && k < 2 * m {
             k + 1
@@ -355,6 +379,19 @@ impl Cell for P8 {
     #[inline(always)]
     fn represents(clamp: &Clamp) -> bool {
         holds(127, clamp)
+    }
+
+    #[inline(always)]
+    fn fused_evidence(self, reading: f32, clamp: &Clamp) -> Self {
+        // With `p8-quantised`, on every target (it changes the maps' bits,
+        // so hosts and microcontrollers must agree): the quantised
+        // evidence's table (`evidence_tables`).
+        #[cfg(feature = "p8-quantised")]
+        if is_paper(clamp) {
+            return P8(crate::evidence_tables::fuse(self.0, reading));
+        }
+        let was = self.read(clamp);
+        Self::write(clamp.fuse_evidence(was, reading), self, was, clamp)
     }
 
     #[inline(always)]
@@ -702,7 +739,20 @@ mod tests {
             }
             let mut step = cell;
             fuse_evidence(&mut step, q, c);
-            assert_eq!(step, full, "{cell:?} {q}");
+            // The skip stores what the unskipped step stores, on every
+            // build; the unskipped step is the full step's formula except
+            // for `P8` under `p8-quantised`, where it is the table of the
+            // quantised evidence (tested against the formula for each
+            // level's representative in `evidence_tables`).
+            if cell.stays_on_bound(q, c) {
+                assert_eq!(step, cell, "{cell:?} {q}");
+            }
+            let mut unskipped = cell;
+            fuse_evidence_unskipped(&mut unskipped, q, c);
+            assert_eq!(step, unskipped, "{cell:?} {q}");
+            if C::BYTES != 1 || !cfg!(feature = "p8-quantised") {
+                assert_eq!(step, full, "{cell:?} {q}");
+            }
         }
         let mut on_bound = 0;
         for q in [0.0f32, 0.2, 0.4999, 0.5001, 0.8, 1.0] {
