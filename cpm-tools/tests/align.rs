@@ -3,7 +3,7 @@
 //! refusals on a featureless corridor and on maps that do not overlap.
 
 use cpm::{Clamp, Geometry, GridView, Pose};
-use cpm_tools::align::{Estimate, Params, Refusal, estimate};
+use cpm_tools::align::{Estimate, Params, Refusal, estimate, paths_apart};
 
 /// Walls as segments, in the world frame.
 type Walls = Vec<((f32, f32), (f32, f32))>;
@@ -275,4 +275,79 @@ fn empty_maps_are_refused() {
         estimate(&va, &va, &Params::default()),
         Err(Refusal::NoWalls(_))
     ));
+}
+
+/// A square room 12 m across whose south-west and north-east corners look
+/// alike (the same L-shaped shelf, turned by a half turn about the room's
+/// centre), with a pillar only near the south-east corner, so that the
+/// room itself is not symmetric. Robot A starts at (1, 1) facing east and
+/// sees the south-west corner; robot B starts at (11, 11) facing west (its
+/// frame) and sees the north-east one. The maps do not overlap at all, but
+/// each corner matches the other's perfectly at the frame that puts B's
+/// start on A's. The walls cannot tell; the paths can: at that frame both
+/// robots stand in one place at time 0. The leader's decision (the estimate,
+/// then `paths_apart`) must refuse, and the check must let the true frame
+/// through.
+#[test]
+fn look_alike_corners_are_refused() {
+    let mut walls: Walls = vec![
+        ((0.0, 0.0), (12.0, 0.0)),
+        ((12.0, 0.0), (12.0, 12.0)),
+        ((12.0, 12.0), (0.0, 12.0)),
+        ((0.0, 12.0), (0.0, 0.0)),
+        // The pillar near the south-east corner, seen by neither robot.
+        ((9.0, 2.0), (9.5, 2.0)),
+        ((9.5, 2.0), (9.5, 2.5)),
+        ((9.5, 2.5), (9.0, 2.5)),
+        ((9.0, 2.5), (9.0, 2.0)),
+    ];
+    let shelf = [((2.0, 2.5), (3.8, 2.5)), ((2.0, 2.5), (2.0, 4.0)), ((3.0, 1.2), (4.2, 1.2))];
+    for &((ax, ay), (bx, by)) in &shelf {
+        walls.push(((ax, ay), (bx, by)));
+        walls.push(((12.0 - ax, 12.0 - ay), (12.0 - bx, 12.0 - by)));
+    }
+    let inside = [0.0, 0.0, 12.0, 12.0];
+    // A's frame is the world's; its map covers [-1, 6.5]².
+    let a = robot_map(
+        &walls,
+        [-1.0, -1.0, 5.5, 5.5],
+        inside,
+        Pose::new(-1.0, -1.0, 0.0),
+        0.1,
+        75,
+        75,
+    );
+    let ga = Geometry::new(0.1, -1.0, -1.0).unwrap();
+    // B's frame: its start pose. Its map covers [-2, 5.5]² of that frame.
+    let truth = Pose::new(11.0, 11.0, std::f32::consts::PI);
+    let corner = truth.compose(Pose::new(-2.0, -2.0, 0.0));
+    let b = robot_map(&walls, [6.5, 6.5, 13.0, 13.0], inside, corner, 0.1, 75, 75);
+    let gb = Geometry::new(0.1, -2.0, -2.0).unwrap();
+    let va = GridView::from_slice(&a, 75, 75, ga, Clamp::PAPER).unwrap();
+    let vb = GridView::from_slice(&b, 75, 75, gb, Clamp::PAPER).unwrap();
+    // The two robots' positions at the same moments, each in its own
+    // frame: the same start and the same first moves relative to their
+    // corners (the worst case).
+    let path_a = [(1.0, 1.0), (1.5, 1.0), (2.0, 1.2), (2.6, 1.6)];
+    let path_b = [(0.0, 0.0), (0.5, 0.0), (1.0, 0.2), (1.6, 0.6)];
+    let identity = Pose::new(0.0, 0.0, 0.0);
+    paths_apart(truth, &path_b, identity, &path_a, 0.3).expect("the true frame keeps them apart");
+    let decision = estimate(&va, &vb, &Params::default())
+        .and_then(|e| paths_apart(e.frame, &path_b, identity, &path_a, 0.3).map(|()| e));
+    match decision {
+        Err(_) => {}
+        Ok(e) => panic!(
+            "maps that do not overlap were merged at {:?} (truth {truth:?})",
+            e.frame
+        ),
+    }
+    // The look-alike match is what the maps alone give: the walls do
+    // match there (so this case is the paths' to refuse, or a refusal of
+    // the estimate's own).
+    if let Ok(e) = estimate(&va, &vb, &Params::default()) {
+        assert!(
+            paths_apart(e.frame, &path_b, identity, &path_a, 0.3).is_err(),
+            "{e:?}"
+        );
+    }
 }

@@ -42,7 +42,14 @@
 //!    know something: of the wall cells of each map that land on a known
 //!    cell of the other, at least [`Params::min_agreement`] land near a wall
 //!    rather than on free space far from any (Birk and Carpin's acceptance
-//!    index, on walls).
+//!    index, on walls); and (d) at least [`Params::min_free_overlap`]
+//!    square metres of the moving map's free cells land on the fixed map's
+//!    free cells (both robots saw that floor: walls matched with no floor
+//!    in common were seen from their two sides, or only look alike).
+//!
+//! A team leader that knows the robots' paths (each in its own frame, at
+//! the same moments) can also refuse a frame that puts two robots in one
+//! place at one time: [`paths_apart`].
 //!
 //! **Why this method.** It is exhaustive over the whole pose space (no
 //! initial guess, no local minimum: a map turned by any angle and moved by
@@ -102,6 +109,12 @@ pub struct Params {
     /// Least share of wall cells landing near a wall rather than on far
     /// free space, over both maps.
     pub min_agreement: f32,
+    /// Square metres of free space both maps must have seen at the best
+    /// pose (the moving map's free cells landing on the fixed map's free
+    /// cells far from its walls). Two robots that mapped the same place
+    /// both saw its floor; walls that match with no floor in common were
+    /// seen from their two sides, or only look alike.
+    pub min_free_overlap: f32,
     /// Nodes the global search may score before it gives up.
     pub budget: usize,
 }
@@ -118,6 +131,7 @@ impl Default for Params {
             distinct: 1.0,
             min_overlap: 10.0,
             min_agreement: 0.95,
+            min_free_overlap: 3.0,
             budget: 4_000_000,
         }
     }
@@ -142,6 +156,8 @@ pub struct Estimate {
     /// Share of wall cells, over both maps, that land near a wall of the
     /// other rather than on its far free space.
     pub agreement: f32,
+    /// Square metres of free space seen by both maps at `frame`.
+    pub shared_free: f32,
     /// Spread of the near-best poses of the global search (score within
     /// [`Params::keep`] of the best, not clearly different): standard
     /// deviations of x and y (metres) and heading (radians). Wide along one
@@ -198,6 +214,26 @@ pub enum Refusal {
         /// The least accepted ([`Params::min_agreement`]).
         needed: f32,
     },
+    /// The maps share too little free space at the best pose
+    /// ([`Params::min_free_overlap`]): their walls match, but no floor was
+    /// seen by both.
+    NoSharedFreeSpace {
+        /// Square metres seen free by both.
+        area: f32,
+        /// Square metres needed.
+        needed: f32,
+    },
+    /// The frame would put two robots closer than their bodies allow at
+    /// the same moment ([`paths_apart`]): a look-alike place matched onto
+    /// another robot's, not the robot's own.
+    Collision {
+        /// Index of the sample (in the paths given) where they meet.
+        sample: usize,
+        /// Distance between the two robots' centres there, metres.
+        distance: f32,
+        /// The least distance their bodies allow, metres.
+        needed: f32,
+    },
     /// The global search scored [`Params::budget`] nodes without finishing.
     Budget {
         /// Nodes scored.
@@ -230,6 +266,18 @@ impl fmt::Display for Refusal {
                 "the maps disagree at the best pose: {:.0}% of walls agree, {:.0}% needed",
                 100.0 * agreement,
                 100.0 * needed
+            ),
+            Refusal::NoSharedFreeSpace { area, needed } => write!(
+                f,
+                "no shared floor: {area:.1} m² seen free by both, {needed:.1} m² needed"
+            ),
+            Refusal::Collision {
+                sample,
+                distance,
+                needed,
+            } => write!(
+                f,
+                "the robots would meet: {distance:.2} m apart at sample {sample}, {needed:.2} m needed"
             ),
             Refusal::Budget { nodes } => {
                 write!(f, "search budget exhausted after {nodes} nodes")
@@ -528,10 +576,28 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
             needed: params.min_overlap,
         });
     }
+    // Free space both saw: the moving map's free cells on the fixed map's
+    // free cells far from any wall (field value below 0).
+    let shared_free = fine_moving
+        .free
+        .iter()
+        .filter(|&&p| {
+            let (x, y) = forward(p);
+            fine_fixed.at(x, y) < 0.0
+        })
+        .count() as f32
+        * fine_fixed.cell
+        * fine_fixed.cell;
     if agreement < params.min_agreement {
         return Err(Refusal::Disagree {
             agreement,
             needed: params.min_agreement,
+        });
+    }
+    if shared_free < params.min_free_overlap {
+        return Err(Refusal::NoSharedFreeSpace {
+            area: shared_free,
+            needed: params.min_free_overlap,
         });
     }
     Ok(Estimate {
@@ -540,9 +606,48 @@ pub fn estimate<F: Occupancy + ?Sized, M: Occupancy + ?Sized>(
         runner_up,
         overlap,
         agreement,
+        shared_free,
         spread,
         nodes: found.nodes,
         headings,
         bytes: bytes + fine_moving.bytes(),
     })
+}
+
+/// Whether a frame keeps two robots apart: `moving` and `fixed` are the two
+/// robots' positions at the same moments (sample `k` of each taken at the
+/// same time), each in its own frame (`fixed`'s in the frame `frame` maps
+/// into, `fixed_frame` placing it there). Two bodies of radius `radius`
+/// cannot be closer than `2 · radius` at one time: a frame that puts them
+/// so (typically a look-alike start matched onto another robot's start,
+/// both there at time 0) is wrong, whatever the maps say. A rendezvous
+/// check without sensing the other robot: it needs only the poses each
+/// robot already knows in its own frame. Work: 2 rotations per sample.
+///
+/// # Errors
+/// [`Refusal::Collision`] at the first sample closer than `2 · radius`.
+pub fn paths_apart(
+    frame: Pose,
+    moving: &[(f32, f32)],
+    fixed_frame: Pose,
+    fixed: &[(f32, f32)],
+    radius: f32,
+) -> Result<(), Refusal> {
+    let place = |t: Pose, (x, y): (f32, f32)| {
+        let (s, c) = t.theta.sin_cos();
+        (c * x - s * y + t.x, s * x + c * y + t.y)
+    };
+    let needed = 2.0 * radius;
+    for (sample, (&a, &b)) in moving.iter().zip(fixed).enumerate() {
+        let (a, b) = (place(frame, a), place(fixed_frame, b));
+        let distance = (a.0 - b.0).hypot(a.1 - b.1);
+        if distance < needed {
+            return Err(Refusal::Collision {
+                sample,
+                distance,
+                needed,
+            });
+        }
+    }
+    Ok(())
 }

@@ -27,11 +27,11 @@ use std::time::{Duration, Instant};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::robot::{Drive, MapProbe, Robot, Tracker, paper_team};
+use super::robot::{Drive, FOOTPRINT_RADIUS, MapProbe, Robot, Tracker, paper_team};
 use super::sonar::SonarModel;
 use super::world::World;
 use crate::HeapGrid;
-use crate::align::{Estimate, Params, Refusal, estimate};
+use crate::align::{Estimate, Params, Refusal, estimate, paths_apart};
 use cpm::exchange::{Change, apply_changes, collect_changes};
 use cpm::{Clamp, Error, Geometry, GridView, PatternSlice, PatternSpec, Pose, RC_TANK_MOUNTS, Rig};
 
@@ -58,6 +58,11 @@ pub struct FramesConfig {
     pub wander: bool,
     /// The pose estimate's settings.
     pub align: Params,
+    /// Radius of a robot's body, metres: a frame that puts a robot's
+    /// centre within twice this of another robot's, at the same moment,
+    /// is refused ([`crate::align::paths_apart`]). The simulator's
+    /// [`FOOTPRINT_RADIUS`] by default; 0 turns the check off.
+    pub body_radius: f32,
 }
 
 /// A robot's map read at world points: what a robot that knows its pose in
@@ -91,6 +96,7 @@ impl Default for FramesConfig {
                 coarse_cell: 0.4,
                 ..Params::default()
             },
+            body_radius: FOOTPRINT_RADIUS,
         }
     }
 }
@@ -134,6 +140,12 @@ pub struct FramedMember {
     rng: ChaCha8Rng,
     /// Where the leader stands with this robot.
     pub placement: Placement,
+    /// Where the robot was at the start and at every exchange, in its own
+    /// frame (what it sends with its map): the leader's check that a frame
+    /// does not put two robots in one place at one time.
+    pub path: Vec<(f32, f32)>,
+    /// The robot's position in its own frame as it believes it now.
+    here: (f32, f32),
     /// Estimates tried.
     pub attempts: usize,
     /// Time spent in them.
@@ -241,6 +253,7 @@ impl FramedTeam {
                 )
             };
             let grid = || HeapGrid::with_clamp(gw, gh, geometry, Clamp::PAPER);
+            let start = compose(inverse(frame), robot.pose());
             members.push(FramedMember {
                 robot,
                 frame,
@@ -255,6 +268,8 @@ impl FramedTeam {
                 } else {
                     Placement::Apart(None)
                 },
+                path: vec![(start.x, start.y)],
+                here: (start.x, start.y),
                 attempts: 0,
                 align_time: Duration::ZERO,
             });
@@ -346,6 +361,7 @@ impl FramedTeam {
             let believed = self.tracker.observe(truth, &mut m.rng);
             // What odometry would give: the pose in the robot's own frame.
             let own = compose(inverse(m.frame), believed);
+            m.here = (own.x, own.y);
             let mut map = m.map.view_mut()?;
             map.update_rig(&rig, own, &readings)?;
             let front = readings.get(..5).unwrap_or(&[]);
@@ -363,6 +379,7 @@ impl FramedTeam {
     /// placed slots.
     fn exchange(&mut self, align: bool) -> Result<(), Error> {
         for m in &mut self.members {
+            m.path.push(m.here);
             let map = m.map.view()?;
             let mut sent = m.sent.view_mut()?;
             let mut slot = m.slot.view_mut()?;
@@ -384,7 +401,8 @@ impl FramedTeam {
                     continue;
                 }
                 let started = Instant::now();
-                let got = estimate(&self.team, &self.members[i].slot, &self.config.align);
+                let got = estimate(&self.team, &self.members[i].slot, &self.config.align)
+                    .and_then(|e| self.apart_from_known(i, e.frame).map(|()| e));
                 let m = &mut self.members[i];
                 m.attempts += 1;
                 m.align_time += started.elapsed();
@@ -404,6 +422,29 @@ impl FramedTeam {
             }
         }
         self.rebuild()
+    }
+
+    /// Whether `frame` for robot `i` keeps it apart from every robot whose
+    /// frame is known (robot 1 and the placed ones) at every exchange.
+    fn apart_from_known(&self, i: usize, frame: Pose) -> Result<(), Refusal> {
+        let Some(me) = self.members.get(i) else {
+            return Ok(());
+        };
+        if self.config.body_radius <= 0.0 {
+            return Ok(());
+        }
+        for (j, other) in self.members.iter().enumerate() {
+            let known = match other.placement {
+                Placement::Reference => Pose::new(0.0, 0.0, 0.0),
+                Placement::Placed { estimate, .. } => estimate.frame,
+                Placement::Apart(_) | Placement::Candidate { .. } => continue,
+            };
+            if j == i {
+                continue;
+            }
+            paths_apart(frame, &me.path, known, &other.path, self.config.body_radius)?;
+        }
+        Ok(())
     }
 
     /// The team map: robot 1's slot, and every placed robot's slot through
