@@ -344,7 +344,9 @@ fn look_alike_corners_are_refused() {
     // The look-alike match is what the maps alone give: the walls do
     // match there (so this case is the paths' to refuse, or a refusal of
     // the estimate's own).
-    if let Ok(e) = estimate(&va, &vb, &Params::default()) {
+    let alone = estimate(&va, &vb, &Params::default());
+    println!("the maps alone: {alone:?}");
+    if let Ok(e) = alone {
         assert!(
             paths_apart(e.frame, &path_b, identity, &path_a, 0.3).is_err(),
             "{e:?}"

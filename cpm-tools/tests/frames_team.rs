@@ -28,3 +28,52 @@ fn unplaced_robots_are_kept_apart() {
     let two = team.robot_map(1).unwrap();
     assert!(two.cells().iter().any(|&p| p != 0.5));
 }
+
+/// Wandering robots whose start corners look alike (robots 1-4 start at the
+/// same place relative to their corners of the square arena): without the
+/// leader's checks, seed 1 placed robots 4 and 2 (at 60 s and 70 s) with
+/// their starts on robot 1's start. Every robot the leader places must be where it is
+/// (within 0.5 m at the centre of its map's walls and 2°); the others stay
+/// apart, out of the team map.
+#[test]
+fn wandering_look_alikes_are_never_placed_wrongly() {
+    use cpm_tools::mapio::Class;
+    {
+        let seed = 1;
+        let config = FramesConfig {
+            seed,
+            wander: true,
+            ..FramesConfig::default()
+        };
+        let mut team = FramedTeam::new(config, World::paper_arena()).unwrap();
+        team.run_until(90.0).unwrap();
+        for (i, m) in team.members().iter().enumerate().skip(1) {
+            let Placement::Placed { estimate, .. } = m.placement else {
+                continue;
+            };
+            let map = team.robot_map(i).unwrap();
+            let g = map.geometry();
+            let (mut cx, mut cy, mut n) = (0.0f32, 0.0f32, 0.0f32);
+            for iy in 0..map.height() {
+                for ix in 0..map.width() {
+                    if map.probability(ix, iy).map(Class::of_probability) == Some(Class::Occupied) {
+                        cx += g.origin_x() + (ix as f32 + 0.5) * g.cell_size();
+                        cy += g.origin_y() + (iy as f32 + 0.5) * g.cell_size();
+                        n += 1.0;
+                    }
+                }
+            }
+            let c = cpm::Pose::new(cx / n, cy / n, 0.0);
+            let (a, b) = (estimate.frame.compose(c), m.frame.compose(c));
+            let d = (estimate.frame.theta - m.frame.theta).rem_euclid(std::f32::consts::TAU);
+            let turn = d.min(std::f32::consts::TAU - d).to_degrees();
+            assert!(
+                (a.x - b.x).hypot(a.y - b.y) <= 0.5 && turn <= 2.0,
+                "seed {seed}: robot {} placed at {:?}, its frame is {:?}",
+                i + 1,
+                estimate.frame,
+                m.frame
+            );
+        }
+    }
+}
