@@ -160,7 +160,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "\n{} seeds, {seconds:.0} s, {}; ran in {:.0} s\n",
         seeds,
-        if wander { "wandering" } else { "scripted loops" },
+        if wander {
+            "wandering"
+        } else {
+            "scripted loops"
+        },
         started.elapsed().as_secs_f64()
     );
     println!(
@@ -170,14 +174,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let kept: Vec<String> = refusals.iter().map(|(k, v)| format!("{v} {k}")).collect();
     let right = placed - wrong;
     println!(
-        "| {tried} | {right} | {wrong} | {} ({}) | {:.3} / {:.3} | {:.2} / {:.2} | {:.0} |",
+        "| {tried} | {right} | {wrong} | {} ({}) | {} | {} | {} |",
         tried - placed,
         kept.join(", "),
-        quantile(&mut dts.clone(), 0.5),
-        dts.iter().copied().fold(0.0, f32::max),
-        quantile(&mut dhs.clone(), 0.5),
-        dhs.iter().copied().fold(0.0, f32::max),
-        quantile(&mut whens, 0.5),
+        if dts.is_empty() {
+            "-".to_string()
+        } else {
+            format!(
+                "{:.3} / {:.3}",
+                quantile(&mut dts.clone(), 0.5),
+                dts.iter().copied().fold(0.0, f32::max)
+            )
+        },
+        if dhs.is_empty() {
+            "-".to_string()
+        } else {
+            format!(
+                "{:.2} / {:.2}",
+                quantile(&mut dhs.clone(), 0.5),
+                dhs.iter().copied().fold(0.0, f32::max)
+            )
+        },
+        if whens.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.0}", quantile(&mut whens, 0.5))
+        },
     );
     println!(
         "\n| map | F1 of occupied cells against the truth (mean / worst over seeds) |\n|---|---|"
