@@ -10,7 +10,12 @@
 //! of each robot's map (its slot). Every [`FramesConfig::align_period`]
 //! seconds, the leader tries to place each robot whose frame it does not
 //! know yet: [`crate::align::estimate`] of the robot's slot against the
-//! current team map. An accepted estimate is a candidate until the next
+//! current team map, then [`crate::align::paths_apart`] against the paths
+//! of robot 1 and of every placed robot (each robot sends its position in
+//! its own frame at every exchange; a frame that puts two robots within
+//! twice [`FramesConfig::body_radius`] of each other at one exchange is
+//! refused: robots that start at look-alike places are otherwise matched
+//! start onto start). An accepted estimate is a candidate until the next
 //! attempt gives the same frame (within [`Params::distinct`]); until then,
 //! **that robot's map is kept apart**: it is in its slot, never in the team
 //! map. Once confirmed, the frame is kept, and the team map is rebuilt at every exchange as Eq. 6 of
