@@ -119,6 +119,13 @@ pub enum Error {
     /// A global cell index lies outside a rolling map's window
     /// ([`crate::RollingGrid::page_in`]).
     CellOffWindow,
+    /// A single-pass scan ([`crate::ScanFusion::OncePerCell`]) covers more
+    /// distinct map cells than its scratch holds (`capacity`, 3/4 of its
+    /// slots). Nothing was fused: give more slots ([`crate::CellSlot`]).
+    ScanScratchFull {
+        /// Distinct cells the scratch holds.
+        capacity: usize,
+    },
 }
 
 /// What was wrong with one sensor of a rig or one beam of a scan
@@ -251,6 +258,10 @@ impl fmt::Display for Error {
             Error::UnrepresentableClamp => {
                 f.write_str("the clamp bounds are too close to 0.5 for the map's cell type")
             }
+            Error::ScanScratchFull { capacity } => write!(
+                f,
+                "the scan covers more distinct cells than its one-pass scratch holds ({capacity})"
+            ),
             Error::CellOffWindow => {
                 f.write_str("a global cell is outside the rolling map's window")
             }

@@ -9,6 +9,12 @@
 //! below `4e-6` of a radian. A beam marked [`Measurement::Skip`] costs that
 //! beam only.
 //!
+//! With [`ScanFusion::OncePerCell`] ([`GridViewMut::update_scan_with`])
+//! each map cell the scan covers is fused at most once, with the evidence
+//! of the beams that cover it combined first (an echo beats a
+//! pass-through; within a class the beams' footprints add, Eq. 1 of the
+//! scan's whole field of view: see `docs/LASER.md`).
+//!
 //! Beam `k` points along `sensor.theta + start + k · increment`. CARMEN's
 //! `FLASER` convention, for example, is `start = −π/2` and `increment =
 //! π / n` (180 beams) or `π / (n − 1)` (361 beams) from the laser's heading.
@@ -18,7 +24,10 @@ use crate::classify::Reading;
 use crate::grid::GridViewMut;
 use crate::pattern::AsPattern;
 use crate::pose::{add_angles, sincos};
-use crate::update::{Outcome, apply_rotated, check_cell_size, check_extent};
+use crate::update::{
+    CellSet, Outcome, Update, apply_rotated, check_cell_size, check_extent, collect_beam,
+    fuse_collected,
+};
 use crate::{Error, Measurement, Pose};
 
 /// Beams between two exact [`sincos`] of the stepped heading.
@@ -30,7 +39,8 @@ pub const RESYNC_BEAMS: usize = 64;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ScanUpdate {
     /// Map cells given evidence (cells of the cone classified free or occupied),
-    /// summed over the beams: a cell seen by two beams counts twice, and a
+    /// summed over the beams: a cell seen by two beams counts twice (once
+    /// under [`ScanFusion::OncePerCell`], which fuses each cell once), and a
     /// cell already on the clamp bound the evidence pushes against counts
     /// though its value does not change. Not the number of cells changed.
     pub updated: usize,
@@ -45,6 +55,61 @@ pub struct ScanUpdate {
     /// Beams skipped ([`Measurement::Skip`], or a no return under
     /// [`crate::NoEcho::Ignore`]).
     pub skipped: usize,
+}
+
+/// One slot of the scratch of a single-pass scan
+/// ([`ScanFusion::OncePerCell`]): 12 bytes (a cell index, its combined
+/// evidence, and one entry of the list of cells in the order they came).
+/// Make the scratch `[CellSlot::EMPTY; N]` (a `static`, a field, or a
+/// `Vec` on a host); it holds the evidence of up to `3·N/4` distinct
+/// cells per scan (none with fewer than 8 slots), and every call leaves
+/// it empty again, `Ok` or not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellSlot {
+    pub(crate) key: u32,
+    pub(crate) value: f32,
+    pub(crate) order: u32,
+}
+
+impl CellSlot {
+    /// An empty slot.
+    pub const EMPTY: CellSlot = CellSlot {
+        key: u32::MAX,
+        value: 0.0,
+        order: 0,
+    };
+
+    /// Slots a scratch needs for a scan that covers `cells` distinct map
+    /// cells: `⌈4·cells/3⌉`, at least 8. 12 bytes each.
+    pub const fn for_cells(cells: usize) -> usize {
+        let n = cells.saturating_mul(4).div_ceil(3);
+        if n < 8 { 8 } else { n }
+    }
+}
+
+/// How [`GridViewMut::update_scan_with`] fuses the beams of a scan.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum ScanFusion<'s> {
+    /// Every beam on its own, in order, as [`GridViewMut::update_scan`]:
+    /// a cell that `k` beams cover gets Eq. 5 `k` times. No scratch.
+    PerBeam,
+    /// Each map cell the scan covers is fused (Eq. 5) at most once, with
+    /// the beams' evidence combined by the rule "hits first, footprints
+    /// add": a cell some beam classifies occupied takes only the evidence
+    /// of the beams that hit it, otherwise that of the pass-throughs; within
+    /// that class the beams' covered fractions of the cell (Eq. 1: `1 −
+    /// 2·Occup0`) add, capped at the whole cell, before the trust floors
+    /// (Eq. 3). A cell that one beam alone covers gets exactly the bits
+    /// of the per-beam path.
+    ///
+    /// Work: the per-beam walk of every visited cell, plus one hash-table
+    /// probe per visited cell and one fuse per distinct cell (instead of
+    /// one per visited cell that carries evidence); nothing per map cell.
+    /// The slots are the caller's (see [`CellSlot`]); too few for the
+    /// scan's distinct cells is [`Error::ScanScratchFull`], with the map
+    /// unchanged.
+    OncePerCell(&'s mut [CellSlot]),
 }
 
 impl<C: Cell> GridViewMut<'_, C> {
@@ -91,6 +156,60 @@ impl<C: Cell> GridViewMut<'_, C> {
         increment: f32,
         readings: &[M],
     ) -> Result<ScanUpdate, Error> {
+        self.update_scan_with(
+            pattern,
+            sensor,
+            (start, increment),
+            readings,
+            ScanFusion::PerBeam,
+        )
+    }
+
+    /// [`GridViewMut::update_scan`], the beams fused as `fusion` says:
+    /// [`ScanFusion::PerBeam`] is `update_scan` itself;
+    /// [`ScanFusion::OncePerCell`] fuses each map cell the scan covers at
+    /// most once (its docs give the rule), and its [`ScanUpdate::updated`]
+    /// counts distinct cells. `angles` is `(start, increment)`.
+    ///
+    /// Work with `OncePerCell`: the beams' walks as in `update_scan`, one
+    /// hash probe per visited cell, one Eq. 5 per distinct cell; state:
+    /// the caller's slots, 12 bytes each, nothing else.
+    ///
+    /// # Errors
+    /// As [`GridViewMut::update_scan`], and with `OncePerCell`:
+    /// [`Error::ScanScratchFull`] if the scan covers more distinct cells
+    /// than the slots hold (`3/4` of them), [`Error::InvalidDimensions`]
+    /// for a map of `2^32 − 1` cells or more (the slots keep `u32` cell
+    /// indices). The map is unchanged on error, and the slots are left
+    /// empty.
+    ///
+    /// # Examples
+    /// ```
+    /// use cpm::{CellSlot, FieldOfView, Geometry, Grid, Pattern, Pose, ScanFusion};
+    /// let beam = FieldOfView::new(5.0, 1f32.to_radians(), 0.0)?;
+    /// let p: Pattern<512> = Pattern::new(&beam, 0.1, 1)?;
+    /// let mut map: Grid<100, 100> = Grid::new(Geometry::new(0.1, 0.0, 0.0)?);
+    /// let ranges = [3.0f32; 181];
+    /// // Room for 3/4 · 4096 = 3072 distinct cells; 48 KiB.
+    /// let mut slots = [CellSlot::EMPTY; 4096];
+    /// let step = 1f32.to_radians();
+    /// let pose = Pose::new(5.0, 5.0, 0.0);
+    /// let once = ScanFusion::OncePerCell(&mut slots);
+    /// let r = map.update_scan_with(&p, pose, (-90f32.to_radians(), step), &ranges, once)?;
+    /// assert!(map.probability_at(7.95, 5.0).unwrap() > 0.7); // the wall, 3 m ahead
+    /// // Each cell once: no more fuses than cells changed from 0.5.
+    /// let changed = map.cells().iter().filter(|&&c| c != 0.5).count();
+    /// assert!(r.updated >= changed && r.updated <= changed + 200);
+    /// # Ok::<(), cpm::Error>(())
+    /// ```
+    pub fn update_scan_with<P: AsPattern + ?Sized, M: Into<Measurement> + Copy>(
+        &mut self,
+        pattern: &P,
+        sensor: Pose,
+        (start, increment): (f32, f32),
+        readings: &[M],
+        fusion: ScanFusion<'_>,
+    ) -> Result<ScanUpdate, Error> {
         let pattern = pattern.pattern_ref();
         sensor.check()?;
         if !start.is_finite() || !increment.is_finite() {
@@ -106,6 +225,16 @@ impl<C: Cell> GridViewMut<'_, C> {
             .ok_or(Error::PoseOffMap)?;
         let first = sensor.theta + start;
         check_headings(first, increment, readings.len())?;
+        let n_cells = self.cells_mut().len();
+        let mut set = match fusion {
+            ScanFusion::PerBeam => None,
+            ScanFusion::OncePerCell(slots) => {
+                if u32::try_from(n_cells).map_or(true, |n| n == u32::MAX) {
+                    return Err(Error::InvalidDimensions);
+                }
+                Some(CellSet::new(slots))
+            }
+        };
 
         let step = sincos(increment);
         let mut rotation = (0.0, 1.0);
@@ -122,18 +251,43 @@ impl<C: Cell> GridViewMut<'_, C> {
                 add_angles(rotation, step)
             };
             let beam = Pose::new(sensor.x, sensor.y, theta);
-            let u = apply_rotated(&pattern, self, &beam, rotation, reading);
-            total.updated += u.updated;
-            total.off_map += u.off_map;
-            match u.outcome {
-                Outcome::NoEcho => total.no_echo += 1,
-                Outcome::FreeUpTo => total.free_up_to += 1,
-                Outcome::BelowMinRange => total.ignored += 1,
-                Outcome::Skipped => total.skipped += 1,
-                _ => {}
-            }
+            let u = match set.as_mut() {
+                None => apply_rotated(&pattern, self, &beam, rotation, reading),
+                Some(set) => {
+                    let layout = *self.layout();
+                    match collect_beam(&pattern, (&layout, n_cells), &beam, rotation, reading, set)
+                    {
+                        Ok(u) => u,
+                        Err(_) => {
+                            // Nothing fused yet: the map is as it was.
+                            let capacity = set.capacity();
+                            set.clear();
+                            return Err(Error::ScanScratchFull { capacity });
+                        }
+                    }
+                }
+            };
+            total.add(&u);
+        }
+        if let Some(set) = set.as_mut() {
+            total.updated = fuse_collected(&pattern, self, set);
         }
         Ok(total)
+    }
+}
+
+impl ScanUpdate {
+    /// Count one beam's update.
+    fn add(&mut self, u: &Update) {
+        self.updated += u.updated;
+        self.off_map += u.off_map;
+        match u.outcome {
+            Outcome::NoEcho => self.no_echo += 1,
+            Outcome::FreeUpTo => self.free_up_to += 1,
+            Outcome::BelowMinRange => self.ignored += 1,
+            Outcome::Skipped => self.skipped += 1,
+            _ => {}
+        }
     }
 }
 
@@ -166,6 +320,23 @@ impl<const W: usize, const H: usize, C: Cell> crate::Grid<W, H, C> {
     ) -> Result<ScanUpdate, Error> {
         self.view_mut()
             .update_scan(pattern, sensor, start, increment, readings)
+    }
+
+    /// Apply one scan, the beams fused as `fusion` says; see
+    /// [`GridViewMut::update_scan_with`].
+    ///
+    /// # Errors
+    /// As [`GridViewMut::update_scan_with`]; the map is unchanged on error.
+    pub fn update_scan_with<P: AsPattern + ?Sized, M: Into<Measurement> + Copy>(
+        &mut self,
+        pattern: &P,
+        sensor: Pose,
+        angles: (f32, f32),
+        readings: &[M],
+        fusion: ScanFusion<'_>,
+    ) -> Result<ScanUpdate, Error> {
+        self.view_mut()
+            .update_scan_with(pattern, sensor, angles, readings, fusion)
     }
 }
 

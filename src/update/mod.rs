@@ -71,6 +71,9 @@
 //! - `kernel`: the line and run loops and the cell fuse, the hot loop.
 //! - `target`: the target-specific choices, in one place.
 //! - `float`: float-to-index conversions and comparisons without panics.
+//! - `onepass`: a scan whose cells are each fused once
+//!   ([`crate::ScanFusion::OncePerCell`]): the beams' cells collected in
+//!   the caller's hash set, their evidence combined, then one fuse each.
 
 use crate::bayes::{SKIP_BOUND_CELLS, carries_evidence, max_nonnegative, mul};
 use crate::cell::{Cell, fuse_evidence_unskipped};
@@ -87,6 +90,7 @@ mod bounds;
 mod float;
 mod kernel;
 mod lattice;
+mod onepass;
 mod scan;
 mod target;
 #[cfg(test)]
@@ -96,6 +100,7 @@ use bounds::*;
 use float::{ceil_index, floor_index, fmax, fmin, gt, le, wide_mul};
 use kernel::*;
 use lattice::*;
+pub(crate) use onepass::{CellSet, collect_beam, fuse_collected};
 use scan::*;
 use target::*;
 

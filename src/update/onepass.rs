@@ -1,0 +1,482 @@
+//! The single-pass scan ([`crate::ScanFusion::OncePerCell`]): every map
+//! cell that the beams of one scan cover is fused (Eq. 5) at most once,
+//! with the evidence of all the beams that cover it combined first.
+//!
+//! ```text
+//! beam k ──► Scan (scan.rs), same lines, runs and cells as kernel.rs
+//!              │  per visited cell: entry Occup0 and Dc², Eq. 2 (band)
+//!              ▼
+//!            CellSet::add: (cell index, band, Occup0), combined with the
+//!              │           cell's earlier beams of this scan (the rule below)
+//!              ▼  after the last beam
+//!            fuse_collected: per distinct cell, Eq. 3 (trust floors), then
+//!                            Eq. 5 once, through kernel.rs's `fuse_cell`
+//! ```
+//!
+//! **The rule ("hits first, footprints add").** A cell that some beam of
+//! the scan classifies occupied (Eq. 2's band around the echo) takes only
+//! the evidence of the beams that hit it; one that only pass-throughs cover
+//! takes theirs. Within the winning class, the beams' footprints add: Eq. 1
+//! says `Occup0 = ½(1 − A/Acell)` for the area `A` of the cell inside the
+//! field of view, so the union of beams whose footprints in the cell do not
+//! overlap has `1 − 2·Occup0 = Σ (1 − 2·Occup0ᵢ)`, capped at the whole
+//! cell: `Occup0 = max(0, Σ Occup0ᵢ − (k − 1)/2)`, taken pairwise as
+//! `max(0, a + b − ½)`. That is Eq. 1 for the scan's field of view (the
+//! union of its beams), then Eq. 3 (the trust floors) and Eq. 5 once: the
+//! scan is one observation of the cell. The per-beam path instead applies
+//! Eq. 5 once per beam; the beams' regions are dilated by about a cell
+//! (`(Cs + h)/2`, see the update module's docs), so neighbouring beams
+//! overlap on the cells along their shared edge, and with a trust floor
+//! (`q = max(Occup0, floor)`) a beam that grazes a cell counts as much as
+//! one that covers it: the same part of the same scan is counted two or
+//! more times, more near the sensor, where all beams meet. Why not the
+//! strongest beam alone: for beams that tile the cell (a laser whose beam
+//! width equals its increment), the strongest under-states the covered
+//! area, the sum is Eq. 1 exactly; with a trust floor both give the floor
+//! on any cell covered more than the floor's share, so on the recommended
+//! laser setting they differ only on cells barely grazed. Why hits first:
+//! the echo is the one thing the scan says about the cell's obstacle, and
+//! fusing a pass-through as well would cancel part of it within one scan
+//! (OctoMap's `insertPointCloud` makes the same choice: a cell in the
+//! occupied key set is dropped from the free one). The cost of the rule:
+//! a cell whose beams overlap in angle (beams wider than their increment)
+//! is counted more covered than it is, capped at fully covered.
+//!
+//! **Work.** Per visited cell, the kernel's lattice entry and `Dc²` plus
+//! one probe of an open-addressing hash table (Fibonacci hashing of the
+//! cell index in groups of 8 consecutive cells, linear probing, at most
+//! 3/4 full); per distinct cell, one fuse and one slot reset. The scratch
+//! is the caller's `[CellSlot]` (12 bytes a slot): nothing allocated,
+//! nothing per map cell, and it is left empty after every call, `Ok` or
+//! not.
+
+use super::*;
+use crate::scan::CellSlot;
+
+/// Slot keys of an empty slot. Cell indices are below it (checked once per
+/// scan, [`CellSet::new`]).
+const EMPTY: u32 = u32::MAX;
+
+/// The one-pass state of a scan: the caller's slots as a hash set of cell
+/// indices, each with its combined evidence, and in `slots[k].order`, for
+/// `k < len`, the slot of the `k`-th cell added (the order they are fused).
+pub(crate) struct CellSet<'s> {
+    slots: &'s mut [CellSlot],
+    len: usize,
+    limit: usize,
+    groups: u64,
+}
+
+/// The scratch holds no more distinct cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Full;
+
+impl<'s> CellSet<'s> {
+    /// A set over `slots` (expected empty: every slot as
+    /// [`CellSlot::EMPTY`], as a call leaves them) that holds up to 3/4 of
+    /// them (none if fewer than 8: a home slot is in a group of 8).
+    pub(crate) fn new(slots: &'s mut [CellSlot]) -> Self {
+        let n = slots.len();
+        let groups = (n / 8) as u64;
+        CellSet {
+            slots,
+            len: 0,
+            limit: if n < 8 { 0 } else { n / 4 * 3 },
+            groups,
+        }
+    }
+
+    /// Distinct cells the set can hold.
+    pub(crate) fn capacity(&self) -> usize {
+        self.limit
+    }
+
+    /// Cells in the set.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// The home slot of cell `key`: its group of 8 consecutive indices
+    /// scattered by Fibonacci hashing (the top bits of `key/8 · 2^32/φ`,
+    /// scaled to the number of groups without a division), its place in
+    /// the group kept, so that a run along a row stays in one or two cache
+    /// lines. Below `8·groups ≤ slots.len()`.
+    #[inline(always)]
+    fn home(&self, key: u32) -> usize {
+        let h = u64::from((key >> 3).wrapping_mul(0x9E37_79B9));
+        // < groups ≤ usize::MAX / 8: exact casts and no overflow.
+        ((((h * self.groups) >> 32) as usize) << 3) | (key & 7) as usize
+    }
+
+    /// Add the evidence `value` of one beam for cell `key` (see
+    /// [`encode`]), combined with what earlier beams of the scan gave it
+    /// ([`combine`]). `Err(Full)` if it is a new cell and the set holds
+    /// [`CellSet::capacity`] cells already; nothing changes then.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, key: u32, value: f32) -> Result<(), Full> {
+        let n = self.slots.len();
+        let mut i = self.home(key);
+        // At most 3/4 of the slots are taken, so the probe meets an empty
+        // slot within `n` steps; the bound keeps the loop finite anyway.
+        for _ in 0..n {
+            let Some(slot) = self.slots.get_mut(i) else {
+                return Err(Full);
+            };
+            if slot.key == key {
+                slot.value = combine(slot.value, value);
+                return Ok(());
+            }
+            if slot.key == EMPTY {
+                if self.len >= self.limit {
+                    return Err(Full);
+                }
+                slot.key = key;
+                slot.value = value;
+                // `len < limit < n`, and `i < n`: exact casts.
+                let at = i as u32;
+                if let Some(o) = self.slots.get_mut(self.len) {
+                    o.order = at;
+                }
+                self.len += 1;
+                return Ok(());
+            }
+            i += 1;
+            if i == n {
+                i = 0;
+            }
+        }
+        Err(Full)
+    }
+
+    /// Empty the set (every slot it took back to [`CellSlot::EMPTY`]'s
+    /// key): work per cell added, not per slot.
+    pub(crate) fn clear(&mut self) {
+        for k in 0..self.len {
+            let at = self.slots.get(k).map_or(usize::MAX, |s| s.order as usize);
+            if let Some(s) = self.slots.get_mut(at) {
+                s.key = EMPTY;
+                s.value = 0.0;
+            }
+        }
+        self.reset_order();
+    }
+
+    /// Back to [`CellSlot::EMPTY`] in the list part of the slots (their
+    /// keys are reset already), and no cells.
+    fn reset_order(&mut self) {
+        for k in 0..self.len {
+            if let Some(s) = self.slots.get_mut(k) {
+                s.order = 0;
+                if s.key == EMPTY {
+                    s.value = 0.0;
+                }
+            }
+        }
+        self.len = 0;
+    }
+}
+
+/// A beam's evidence for a cell, before the trust floors: its lattice
+/// entry `Occup0` (in `[0, ½)`), negated (the sign bit set, exactly) in
+/// the occupied band, as Eq. 2 classifies the cell for that beam.
+#[inline(always)]
+fn encode(o0: f32, occupied: bool) -> f32 {
+    if occupied { -o0 } else { o0 }
+}
+
+/// Eq. 1 for the union of two footprints in one cell that do not overlap:
+/// covered fractions `1 − 2a` and `1 − 2b` add, capped at the whole cell.
+#[inline(always)]
+fn union(a: f32, b: f32) -> f32 {
+    let c = a + b - 0.5;
+    if c > 0.0 { c } else { 0.0 }
+}
+
+/// The module's rule on two encoded evidences of one cell: an echo beats
+/// a pass-through; within a class the footprints add ([`union`]).
+#[inline(always)]
+fn combine(old: f32, new: f32) -> f32 {
+    match (old.is_sign_negative(), new.is_sign_negative()) {
+        (false, true) => new,
+        (true, false) => old,
+        (false, false) => union(old, new),
+        (true, true) => -union(-old, -new),
+    }
+}
+
+/// Walk one validated beam as [`apply_rotated`] would (the same scan
+/// kind, lines, runs and cells) on the map of `layout` and `cells` cells,
+/// adding each cell's evidence to `set`
+/// instead of fusing it. Returns the beam's [`Update`] with `updated` 0
+/// (the cells are fused later, by [`fuse_collected`]) and its `off_map`;
+/// `Err(Full)` when the set overflows (the map is not touched either way).
+pub(crate) fn collect_beam(
+    pattern: &PatternRef<'_>,
+    (layout, cells): (&Layout, usize),
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+    set: &mut CellSet<'_>,
+) -> Result<Update, Full> {
+    let layout = *layout;
+    if let Some(lattice) = use_lattice(pattern, &layout, rotation, reading) {
+        if lattice.halves() {
+            collect_lattice::<true>(
+                pattern, &layout, cells, sensor, rotation, reading, lattice, set,
+            )
+        } else {
+            collect_lattice::<false>(
+                pattern, &layout, cells, sensor, rotation, reading, lattice, set,
+            )
+        }
+    } else if layout.is_fixed() {
+        collect_axis::<false>(pattern, &layout, cells, sensor, rotation, reading, set)
+    } else {
+        collect_axis::<true>(pattern, &layout, cells, sensor, rotation, reading, set)
+    }
+}
+
+impl Scan<'_> {
+    /// [`Scan::fuse_run`] without the fuse: the run of cells at buffer
+    /// indices `begin, begin + stride, …` (`count` of them), the first at
+    /// coordinates `start`, each with evidence added to `set`.
+    #[inline(always)]
+    fn collect_run(
+        &self,
+        (begin, stride, count): (usize, usize, usize),
+        start: (i32, i32),
+        set: &mut CellSet<'_>,
+    ) -> Result<(), Full> {
+        let mut w = self.walk(start);
+        let mut at = begin;
+        for _ in 0..count {
+            let (o0, d2) = self.step(&mut w);
+            if carries_evidence(o0) {
+                let occupied = if d2 <= self.bands.free {
+                    Some(false)
+                } else if d2 < self.bands.occupied {
+                    Some(true)
+                } else {
+                    None
+                };
+                if let Some(occupied) = occupied {
+                    // Below the buffer's length, which fits `u32` minus
+                    // the empty key (checked per scan).
+                    set.add(at as u32, encode(o0, occupied))?;
+                }
+            }
+            at = at.wrapping_add(stride);
+        }
+        Ok(())
+    }
+}
+
+/// [`apply_axis_on`]'s line loop (the host form: a run across a rolling
+/// map's ring seam in a second pass inside its line), collecting.
+#[allow(clippy::too_many_arguments)]
+fn collect_axis<const RING: bool>(
+    pattern: &PatternRef<'_>,
+    layout: &Layout,
+    n_cells: usize,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+    set: &mut CellSet<'_>,
+) -> Result<Update, Full> {
+    let (mut update, bands) = start(pattern, reading);
+    let Some(bands) = bands else {
+        return Ok(update);
+    };
+    let (scan, first, last) = Scan::new::<RING>(pattern, layout, sensor, rotation, &bands);
+    let (run_len, line_len) = (scan.run.len, scan.line.len);
+    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    let along_x = run_stride == 1;
+    let ((run_lo, line_lo), (run_ring, line_ring)) = if RING {
+        (axis_offsets(layout, along_x), ring_offsets(layout, along_x))
+    } else {
+        ((0, 0), (0, 0))
+    };
+    let (line_end, run_last) = (line_lo + line_len, run_lo + run_len - 1);
+    let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
+    let stride = (run_stride as usize).max(1);
+    for line in first..=last {
+        let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+            continue;
+        };
+        let (a, b) = if line >= line_lo && line < line_end {
+            (lo.max(run_lo), hi.min(run_last))
+        } else {
+            (hi + 1, hi)
+        };
+        if lo < a || hi > b {
+            let on_map = if a <= b { b - a + 1 } else { 0 };
+            update.off_map += (hi - lo + 1 - on_map) as usize;
+        }
+        if a > b {
+            continue;
+        }
+        let pl = if RING {
+            wrap_slot(line + line_shift, line_len)
+        } else {
+            line
+        };
+        let row = (pl as usize).wrapping_mul(line_stride as usize);
+        let pa = if RING {
+            wrap_slot(a + run_shift, run_len)
+        } else {
+            a
+        };
+        let (mut at, mut slot) = (a, pa);
+        loop {
+            let last_slot = if RING {
+                (slot + (b - at)).min(run_len - 1)
+            } else {
+                b
+            };
+            let begin = row.wrapping_add((slot as usize).wrapping_mul(stride));
+            let end = row.wrapping_add((last_slot as usize).wrapping_mul(stride));
+            if begin > end || end >= n_cells {
+                break;
+            }
+            let count = (last_slot - slot + 1) as usize;
+            scan.collect_run((begin, stride, count), scan.at(line, at), set)?;
+            at += last_slot - slot + 1;
+            if !RING || at > b {
+                break;
+            }
+            slot = 0;
+        }
+    }
+    Ok(update)
+}
+
+/// [`apply_lattice`]'s line loop, collecting.
+#[allow(clippy::too_many_arguments)]
+fn collect_lattice<const KNIGHT: bool>(
+    pattern: &PatternRef<'_>,
+    layout: &Layout,
+    n_cells: usize,
+    sensor: &Pose,
+    rotation: (f32, f32),
+    reading: Reading,
+    lattice: Lattice,
+    set: &mut CellSet<'_>,
+) -> Result<Update, Full> {
+    let (mut update, bands) = start(pattern, reading);
+    let Some(bands) = bands else {
+        return Ok(update);
+    };
+    let (scan, first, last) = Scan::new_lattice(pattern, layout, sensor, rotation, &bands, lattice);
+    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    let stride = (run_stride as usize).max(1);
+    for line in first..=last {
+        let Some((lo, hi)) = scan.run_range::<false>(line, 0) else {
+            continue;
+        };
+        let (ca, cb) = scan.clip_at::<KNIGHT>(line);
+        let (a, b) = (lo.max(ca), hi.min(cb));
+        if lo < a || hi > b {
+            let on_map = if a <= b { b - a + 1 } else { 0 };
+            update.off_map += (hi - lo + 1 - on_map) as usize;
+        }
+        if a > b {
+            continue;
+        }
+        let row =
+            (scan.row0 as usize).wrapping_add((line as usize).wrapping_mul(line_stride as usize));
+        let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
+        let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
+        if begin > end || end >= n_cells {
+            continue;
+        }
+        let count = (b - a + 1) as usize;
+        scan.collect_run((begin, stride, count), scan.at(line, a), set)?;
+    }
+    Ok(update)
+}
+
+/// `s mod len` for `s` in `0..2·len` (as the kernel's).
+#[inline(always)]
+fn wrap_slot(s: i32, len: i32) -> i32 {
+    if s >= len { s - len } else { s }
+}
+
+/// Fuse every cell of `set` once, in the order added, with its combined
+/// evidence: Eq. 3 with the pattern's trust floors and Eq. 5 through the
+/// kernel's [`fuse_cell`] (the same bits as a beam that alone covered the
+/// cell with that entry), then empty the set. Returns the cells fused.
+pub(crate) fn fuse_collected<C: Cell>(
+    pattern: &PatternRef<'_>,
+    grid: &mut GridViewMut<'_, C>,
+    set: &mut CellSet<'_>,
+) -> usize {
+    let clamp = grid.layout().clamp;
+    let t = pattern.table();
+    let floors = (t.free_floor, t.occupied_floor);
+    // Band of `Dc² = 0` free, of 1 occupied: the cell's class, as stored.
+    let bands = FixedBands {
+        free: 0,
+        occupied: 2,
+    };
+    let cells = grid.cells_mut();
+    let mut fused = 0;
+    for k in 0..set.len {
+        let at = set.slots.get(k).map_or(usize::MAX, |s| s.order as usize);
+        let Some(slot) = set.slots.get_mut(at) else {
+            continue;
+        };
+        let (key, value) = (slot.key, slot.value);
+        slot.key = EMPTY;
+        slot.value = 0.0;
+        let Some(cell) = cells.get_mut(key as usize) else {
+            continue;
+        };
+        let d2 = i64::from(value.is_sign_negative());
+        fuse_cell::<C, SKIP_BOUND_CELLS>(cell, libm::fabsf(value), d2, &bands, floors, &clamp);
+        fused += 1;
+    }
+    set.reset_order();
+    fused
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rule_is_hits_first_then_footprints_add() {
+        // A pass-through never displaces an echo, whatever the order.
+        assert_eq!(combine(encode(0.2, true), encode(0.0, false)), -0.2);
+        assert_eq!(combine(encode(0.0, false), encode(0.2, true)), -0.2);
+        // Two half-cell footprints make a whole one; two slivers add up.
+        assert_eq!(combine(0.25, 0.25), 0.0);
+        assert_eq!(combine(0.45, 0.45), 0.4);
+        assert_eq!(combine(encode(0.45, true), encode(0.45, true)), -0.4);
+        // Never past a fully covered cell.
+        assert_eq!(combine(0.0, 0.1), 0.0);
+        // -0.0 (an occupied cell fully covered) stays occupied.
+        assert!(combine(encode(0.0, true), 0.3).is_sign_negative());
+    }
+
+    #[test]
+    fn a_full_set_refuses_new_cells_and_clears() {
+        let mut slots = [CellSlot::EMPTY; 16];
+        let mut set = CellSet::new(&mut slots);
+        assert_eq!(set.capacity(), 12);
+        for k in 0..12 {
+            assert_eq!(set.add(k * 1000 + 7, 0.1), Ok(()));
+        }
+        // A known cell combines, a new one is refused.
+        assert_eq!(set.add(7, 0.1), Ok(()));
+        assert_eq!(set.add(99, 0.1), Err(Full));
+        assert_eq!(set.len(), 12);
+        set.clear();
+        assert_eq!(set.len(), 0);
+        assert!(slots.iter().all(|s| s.key == EMPTY));
+        let mut none: [CellSlot; 0] = [];
+        assert_eq!(CellSet::new(&mut none).add(0, 0.1), Err(Full));
+        let mut few = [CellSlot::EMPTY; 7];
+        assert_eq!(CellSet::new(&mut few).add(0, 0.1), Err(Full));
+    }
+}

@@ -1,0 +1,231 @@
+//! The single-pass scan (`ScanFusion::OncePerCell`): each cell fused at
+//! most once per scan, by the documented rule (hits first, footprints
+//! add); cells that one beam alone covers get the per-beam path's bits;
+//! errors change nothing.
+
+use cpm::{
+    CellSlot, Error, FieldOfView, Geometry, Grid, Measurement, Pattern, Pose, ScanFusion,
+    pattern_capacity,
+};
+use proptest::prelude::*;
+use std::collections::HashMap;
+
+const CS: f32 = 0.1;
+const BEAM: FieldOfView = cpm::field_of_view!(6.0, 0.017_453_292, 0.0);
+const N: usize = pattern_capacity(&BEAM, CS, 1);
+type Map = Grid<140, 140>;
+
+fn pattern(floors: Option<(f32, f32)>) -> Box<Pattern<N>> {
+    let mut p = Box::new(Pattern::new(&BEAM, CS, 1).unwrap());
+    if let Some((f, o)) = floors {
+        p.limit_trust(f, o).unwrap();
+    }
+    p
+}
+
+fn map() -> Box<Map> {
+    Box::new(Grid::new(Geometry::new(CS, 0.0, 0.0).unwrap()))
+}
+
+fn slots(n: usize) -> Vec<CellSlot> {
+    vec![CellSlot::EMPTY; n]
+}
+
+/// The cells beam `k` alone gives evidence on a fresh map, with the value
+/// it leaves there (a single Eq. 5 from 0.5: the beam's `q`, clamped).
+/// The beam is run inside a scan of the same length whose other beams are
+/// skipped, so that its heading is stepped exactly as in the whole scan.
+fn beam_cells(
+    p: &Pattern<N>,
+    pose: Pose,
+    angles: (f32, f32),
+    ranges: &[Measurement],
+    k: usize,
+) -> HashMap<usize, f32> {
+    let mut only = vec![Measurement::Skip; ranges.len()];
+    only[k] = ranges[k];
+    let mut m = map();
+    m.update_scan(p, pose, angles.0, angles.1, &only).unwrap();
+    m.cells()
+        .iter()
+        .enumerate()
+        .filter(|&(_, &c)| c != 0.5)
+        .map(|(i, &c)| (i, c))
+        .collect()
+}
+
+fn scan_strategy() -> impl Strategy<Value = (Pose, (f32, f32), Vec<Measurement>)> {
+    (
+        (4.0f32..10.0, 4.0f32..10.0, -3.2f32..3.2),
+        (-1.6f32..0.0, 0.004f32..0.06),
+        prop::collection::vec(
+            prop_oneof![
+                8 => (0.3f32..7.0).prop_map(Measurement::Range),
+                1 => Just(Measurement::Skip),
+            ],
+            1..60,
+        ),
+    )
+        .prop_map(|((x, y, t), a, r)| (Pose::new(x, y, t), a, r))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// On a fresh map (no trust floors, so each beam's value is its
+    /// `Occup0` or `1 − Occup0`), the one-pass scan changes exactly the
+    /// cells some beam covers, counts each once, and leaves each at one
+    /// Eq. 5 of the rule's combined evidence: a cell that two beams
+    /// covered and that was fused twice would hold the product of their
+    /// odds instead (two half-covered cells: 0.1 rather than the rule's
+    /// fully covered 1e-6).
+    #[test]
+    fn each_cell_is_fused_once_by_the_rule((pose, angles, ranges) in scan_strategy()) {
+        let p = pattern(None);
+        let per_beam: Vec<_> = (0..ranges.len())
+            .map(|k| beam_cells(&p, pose, angles, &ranges, k))
+            .collect();
+        let mut union: HashMap<usize, Vec<f32>> = HashMap::new();
+        for cells in &per_beam {
+            for (&i, &q) in cells {
+                union.entry(i).or_default().push(q);
+            }
+        }
+        let mut once = map();
+        let mut s = slots(1 << 14);
+        let r = once
+            .update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut s))
+            .unwrap();
+        prop_assert_eq!(r.updated, union.len());
+        prop_assert!(s.iter().all(|x| *x == CellSlot::EMPTY));
+        let changed = once.cells().iter().filter(|&&c| c != 0.5).count();
+        prop_assert_eq!(changed, union.len());
+        for (&i, qs) in &union {
+            // Hits first; within the class, covered fractions 1 − 2·Occup0 add.
+            let hits: Vec<f32> = qs.iter().filter(|&&q| q > 0.5).map(|&q| 1.0 - q).collect();
+            let passes: Vec<f32> = qs.iter().filter(|&&q| q < 0.5).copied().collect();
+            let (o0s, occupied) = if hits.is_empty() { (passes, false) } else { (hits, true) };
+            let o0 = o0s.iter().skip(1).fold(o0s[0], |a, &b| (a + b - 0.5).max(0.0));
+            let q = if occupied { 1.0 - o0 } else { o0 };
+            let want = q.clamp(1e-6, 1.0 - 1e-6);
+            let got = once.cells()[i];
+            prop_assert!((got - want).abs() <= 2e-6, "cell {}: {} vs {} from {:?}", i, got, want, qs);
+        }
+    }
+
+    /// Every cell that one beam alone covers holds the per-beam path's
+    /// bits, on a map that already holds evidence and under trust floors;
+    /// with beams that never share a cell the whole map is bit for bit
+    /// the per-beam map.
+    #[test]
+    fn singly_covered_cells_keep_the_per_beam_bits((pose, angles, ranges) in scan_strategy()) {
+        let p = pattern(Some((0.4, 0.3)));
+        let mut prior = map();
+        let round: Vec<f32> = (0..90).map(|k| 1.0 + (k % 7) as f32 * 0.6).collect();
+        prior.update_scan(&*p, Pose::new(7.0, 7.0, 0.3), -1.5, 0.035, &round).unwrap();
+        let mut count = vec![0u32; prior.cells().len()];
+        for k in 0..ranges.len() {
+            for i in beam_cells(&p, pose, angles, &ranges, k).into_keys() {
+                count[i] += 1;
+            }
+        }
+        let mut a = prior.clone();
+        let mut b = prior.clone();
+        a.update_scan(&*p, pose, angles.0, angles.1, &ranges).unwrap();
+        let mut s = slots(1 << 14);
+        b.update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut s)).unwrap();
+        for (i, &n) in count.iter().enumerate() {
+            if n <= 1 {
+                prop_assert_eq!(a.cells()[i].to_bits(), b.cells()[i].to_bits(), "cell {} ({} beams)", i, n);
+            }
+        }
+        if count.iter().all(|&n| n <= 1) {
+            prop_assert_eq!(a.cells(), b.cells());
+        }
+    }
+
+    /// Errors change nothing: too small a scratch, a bad beam, a pose off
+    /// the map; the scratch is empty after each, and the same call with
+    /// enough slots then goes through.
+    #[test]
+    fn errors_change_nothing((pose, angles, ranges) in scan_strategy(), few in 0usize..64) {
+        let p = pattern(Some((0.45, 0.3)));
+        let mut m = map();
+        m.update_scan(&*p, Pose::new(7.0, 7.0, 0.0), -1.5, 0.05, &[3.0f32; 60]).unwrap();
+        let before = m.clone();
+        let mut s = slots(few);
+        let r = m.update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut s));
+        if let Err(e) = r {
+            prop_assert_eq!(e, Error::ScanScratchFull { capacity: if few < 8 { 0 } else { few / 4 * 3 } });
+            prop_assert_eq!(m.cells(), before.cells());
+        }
+        prop_assert!(s.iter().all(|x| *x == CellSlot::EMPTY));
+        let mut bad = ranges.clone();
+        let at = bad.len() / 2;
+        bad[at] = Measurement::Range(-1.0);
+        let mut big = slots(1 << 14);
+        let mut m = before.clone();
+        let e = m.update_scan_with(&*p, pose, angles, &bad, ScanFusion::OncePerCell(&mut big));
+        prop_assert_eq!(e, Err(Error::Beam { index: at, fault: cpm::Fault::NegativeRange }));
+        let e = m.update_scan_with(&*p, Pose::new(-1.0, 3.0, 0.0), angles, &ranges, ScanFusion::OncePerCell(&mut big));
+        prop_assert_eq!(e, Err(Error::PoseOffMap));
+        prop_assert_eq!(m.cells(), before.cells());
+        prop_assert!(big.iter().all(|x| *x == CellSlot::EMPTY));
+        prop_assert!(m.update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut big)).is_ok());
+    }
+}
+
+/// Four beams 90° apart share only cells next to the sensor, where every
+/// cone of a scan starts (the test checks it): everywhere else the two
+/// paths give the same bits, and the shared cells get one fuse each, so
+/// the count is the per-beam count less the repeats.
+#[test]
+fn beams_apart_give_the_per_beam_map_but_at_the_sensor() {
+    let p = pattern(None);
+    let pose = Pose::new(7.03, 6.96, 0.2);
+    let ranges = [
+        Measurement::Range(4.0),
+        Measurement::Range(5.5),
+        Measurement::NoReturn,
+        Measurement::Range(2.5),
+    ];
+    let angles = (0.0, core::f32::consts::FRAC_PI_2);
+    let mut count = vec![0usize; 140 * 140];
+    for k in 0..ranges.len() {
+        for i in beam_cells(&p, pose, angles, &ranges, k).into_keys() {
+            count[i] += 1;
+        }
+    }
+    let mut a = map();
+    let mut b = map();
+    let ra = a
+        .update_scan(&*p, pose, angles.0, angles.1, &ranges)
+        .unwrap();
+    let mut s = slots(4096);
+    let rb = b
+        .update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut s))
+        .unwrap();
+    let (sx, sy) = (70i64, 69i64);
+    let mut shared = 0;
+    for (i, &n) in count.iter().enumerate() {
+        let (x, y) = ((i % 140) as i64, (i / 140) as i64);
+        if n > 1 {
+            shared += 1;
+            assert!(
+                (x - sx).abs() <= 2 && (y - sy).abs() <= 2,
+                "cell ({x}, {y}) shared"
+            );
+        } else {
+            assert_eq!(
+                a.cells()[i].to_bits(),
+                b.cells()[i].to_bits(),
+                "cell ({x}, {y})"
+            );
+        }
+    }
+    assert!(shared > 0 && shared < 10, "{shared}");
+    let repeats: usize = count.iter().map(|&n| n.saturating_sub(1)).sum();
+    assert_eq!(rb.updated, ra.updated - repeats);
+    assert_eq!(rb.updated, count.iter().filter(|&&n| n > 0).count());
+    assert!(rb.updated > 150, "{}", rb.updated);
+}
