@@ -451,8 +451,8 @@ mod tests {
         assert_eq!(combine(encode(0.0, false), encode(0.2, true)), -0.2);
         // Two half-cell footprints make a whole one; two slivers add up.
         assert_eq!(combine(0.25, 0.25), 0.0);
-        assert_eq!(combine(0.45, 0.45), 0.4);
-        assert_eq!(combine(encode(0.45, true), encode(0.45, true)), -0.4);
+        assert_eq!(combine(0.375, 0.375), 0.25);
+        assert_eq!(combine(encode(0.375, true), encode(0.375, true)), -0.25);
         // Never past a fully covered cell.
         assert_eq!(combine(0.0, 0.1), 0.0);
         // -0.0 (an occupied cell fully covered) stays occupied.
