@@ -120,8 +120,8 @@ pub enum Error {
     /// ([`crate::RollingGrid::page_in`]).
     CellOffWindow,
     /// A single-pass scan ([`crate::ScanFusion::OncePerCell`]) covers more
-    /// distinct map cells than its scratch holds (`capacity`, 3/4 of its
-    /// slots). Nothing was fused: give more slots ([`crate::CellSlot`]).
+    /// distinct map cells than its scratch's list holds (`capacity`
+    /// [`crate::CellSlot`]s). Nothing was fused: give a longer list.
     ScanScratchFull {
         /// Distinct cells the scratch holds.
         capacity: usize,

@@ -150,7 +150,7 @@ pub use pose::Pose;
 pub use rig::{RC_TANK_MOUNTS, Rig, RigUpdate};
 #[cfg(feature = "rolling")]
 pub use rolling::{MAX_ROLLING_DIMENSION, RollingGrid};
-pub use scan::{CellSlot, ScanFusion, ScanUpdate};
+pub use scan::{CellSlot, OnePassScratch, ScanFusion, ScanUpdate};
 pub use transform::Resampled;
 pub use update::{Outcome, Update};
 

@@ -57,33 +57,44 @@ pub struct ScanUpdate {
     pub skipped: usize,
 }
 
-/// One slot of the scratch of a single-pass scan
-/// ([`ScanFusion::OncePerCell`]): 12 bytes (a cell index, its combined
-/// evidence, and one entry of the list of cells in the order they came).
-/// Make the scratch `[CellSlot::EMPTY; N]` (a `static`, a field, or a
-/// `Vec` on a host); it holds the evidence of up to `3·N/4` distinct
-/// cells per scan (none with fewer than 8 slots), and every call leaves
-/// it empty again, `Ok` or not.
+/// One entry of a single-pass scan's list of covered cells
+/// ([`OnePassScratch`]): a map cell's index and its combined evidence.
+/// 8 bytes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CellSlot {
     pub(crate) key: u32,
     pub(crate) value: f32,
-    pub(crate) order: u32,
 }
 
 impl CellSlot {
-    /// An empty slot.
+    /// An unused entry (any value will do: the list is never read past
+    /// what the scan wrote).
     pub const EMPTY: CellSlot = CellSlot {
         key: u32::MAX,
         value: 0.0,
-        order: 0,
     };
+}
 
-    /// Slots a scratch needs for a scan that covers `cells` distinct map
-    /// cells: `⌈4·cells/3⌉`, at least 8. 12 bytes each.
-    pub const fn for_cells(cells: usize) -> usize {
-        let n = cells.saturating_mul(4).div_ceil(3);
-        if n < 8 { 8 } else { n }
+/// The caller's memory for a single-pass scan ([`ScanFusion::OncePerCell`]):
+/// `index`, one `u32` per map cell (4 bytes a cell, at least the map's
+/// width × height; any contents: it is never read before it is checked,
+/// and never needs clearing), and `cells`, one [`CellSlot`] (8 bytes) per
+/// distinct cell a scan may cover (a scan that covers more is
+/// [`Error::ScanScratchFull`], with the map unchanged). Both can be
+/// `static`s, fields or, on a host, `Vec`s. For the 30 m, 360-beam room
+/// scan of `docs/LASER.md` on its 800 × 480 map at 5 cm: 1,536,000 bytes
+/// of index and 341,529 covered cells, 2,732,232 bytes of list.
+#[derive(Debug)]
+pub struct OnePassScratch<'s> {
+    pub(crate) index: &'s mut [u32],
+    pub(crate) cells: &'s mut [CellSlot],
+}
+
+impl<'s> OnePassScratch<'s> {
+    /// The scratch of `index` (one entry per map cell) and `cells` (one
+    /// per distinct covered cell).
+    pub const fn new(index: &'s mut [u32], cells: &'s mut [CellSlot]) -> Self {
+        OnePassScratch { index, cells }
     }
 }
 
@@ -103,13 +114,12 @@ pub enum ScanFusion<'s> {
     /// (Eq. 3). A cell that one beam alone covers gets exactly the bits
     /// of the per-beam path.
     ///
-    /// Work: the per-beam walk of every visited cell, plus one hash-table
-    /// probe per visited cell and one fuse per distinct cell (instead of
-    /// one per visited cell that carries evidence); nothing per map cell.
-    /// The slots are the caller's (see [`CellSlot`]); too few for the
-    /// scan's distinct cells is [`Error::ScanScratchFull`], with the map
-    /// unchanged.
-    OncePerCell(&'s mut [CellSlot]),
+    /// Work: the per-beam walk of every visited cell, plus one sparse-set
+    /// look-up per visited cell (two loads, two comparisons) and one fuse
+    /// per distinct cell (instead of one per visited cell that carries
+    /// evidence); nothing per map cell. The memory is the caller's
+    /// ([`OnePassScratch`]).
+    OncePerCell(OnePassScratch<'s>),
 }
 
 impl<C: Cell> GridViewMut<'_, C> {
@@ -172,29 +182,30 @@ impl<C: Cell> GridViewMut<'_, C> {
     /// counts distinct cells. `angles` is `(start, increment)`.
     ///
     /// Work with `OncePerCell`: the beams' walks as in `update_scan`, one
-    /// hash probe per visited cell, one Eq. 5 per distinct cell; state:
-    /// the caller's slots, 12 bytes each, nothing else.
+    /// sparse-set look-up per visited cell, one Eq. 5 per distinct cell;
+    /// state: the caller's [`OnePassScratch`], nothing else.
     ///
     /// # Errors
     /// As [`GridViewMut::update_scan`], and with `OncePerCell`:
     /// [`Error::ScanScratchFull`] if the scan covers more distinct cells
-    /// than the slots hold (`3/4` of them), [`Error::InvalidDimensions`]
-    /// for a map of `2^32 − 1` cells or more (the slots keep `u32` cell
-    /// indices). The map is unchanged on error, and the slots are left
-    /// empty.
+    /// than the scratch's list holds, [`Error::InvalidDimensions`] if its
+    /// index is shorter than the map or the map has `2^32` cells or more
+    /// (the scratch keeps `u32` cell indices). The map is unchanged on
+    /// error.
     ///
     /// # Examples
     /// ```
-    /// use cpm::{CellSlot, FieldOfView, Geometry, Grid, Pattern, Pose, ScanFusion};
+    /// use cpm::{CellSlot, FieldOfView, Geometry, Grid, OnePassScratch, Pattern, Pose, ScanFusion};
     /// let beam = FieldOfView::new(5.0, 1f32.to_radians(), 0.0)?;
     /// let p: Pattern<512> = Pattern::new(&beam, 0.1, 1)?;
     /// let mut map: Grid<100, 100> = Grid::new(Geometry::new(0.1, 0.0, 0.0)?);
     /// let ranges = [3.0f32; 181];
-    /// // Room for 3/4 · 4096 = 3072 distinct cells; 48 KiB.
-    /// let mut slots = [CellSlot::EMPTY; 4096];
+    /// // 4 bytes a map cell, 8 a covered cell (room for 4096 of them).
+    /// let mut index = [0u32; 100 * 100];
+    /// let mut cells = [CellSlot::EMPTY; 4096];
     /// let step = 1f32.to_radians();
     /// let pose = Pose::new(5.0, 5.0, 0.0);
-    /// let once = ScanFusion::OncePerCell(&mut slots);
+    /// let once = ScanFusion::OncePerCell(OnePassScratch::new(&mut index, &mut cells));
     /// let r = map.update_scan_with(&p, pose, (-90f32.to_radians(), step), &ranges, once)?;
     /// assert!(map.probability_at(7.95, 5.0).unwrap() > 0.7); // the wall, 3 m ahead
     /// // Each cell once: no more fuses than cells changed from 0.5.
@@ -228,11 +239,12 @@ impl<C: Cell> GridViewMut<'_, C> {
         let n_cells = self.cells_mut().len();
         let mut set = match fusion {
             ScanFusion::PerBeam => None,
-            ScanFusion::OncePerCell(slots) => {
-                if u32::try_from(n_cells).map_or(true, |n| n == u32::MAX) {
+            ScanFusion::OncePerCell(scratch) => {
+                let set = CellSet::new(scratch);
+                if u32::try_from(n_cells).is_err() || set.map_cells() < n_cells {
                     return Err(Error::InvalidDimensions);
                 }
-                Some(CellSet::new(slots))
+                Some(set)
             }
         };
 
@@ -261,7 +273,6 @@ impl<C: Cell> GridViewMut<'_, C> {
                         Err(_) => {
                             // Nothing fused yet: the map is as it was.
                             let capacity = set.capacity();
-                            set.clear();
                             return Err(Error::ScanScratchFull { capacity });
                         }
                     }

@@ -4,8 +4,8 @@
 //! errors change nothing.
 
 use cpm::{
-    CellSlot, Error, FieldOfView, Geometry, Grid, Measurement, Pattern, Pose, ScanFusion,
-    pattern_capacity,
+    CellSlot, Error, FieldOfView, Geometry, Grid, Measurement, OnePassScratch, Pattern, Pose,
+    ScanFusion, pattern_capacity,
 };
 use proptest::prelude::*;
 use std::collections::HashMap;
@@ -27,8 +27,21 @@ fn map() -> Box<Map> {
     Box::new(Grid::new(Geometry::new(CS, 0.0, 0.0).unwrap()))
 }
 
-fn slots(n: usize) -> Vec<CellSlot> {
-    vec![CellSlot::EMPTY; n]
+/// A one-pass scratch: an index over the map (filled with junk: it must
+/// not matter) and a list of `n` cells.
+struct Scratch(Vec<u32>, Vec<CellSlot>);
+
+fn slots(n: usize) -> Scratch {
+    Scratch(
+        (0..140 * 140).map(|k| (k * 7919) % 40_000).collect(),
+        vec![CellSlot::EMPTY; n],
+    )
+}
+
+impl Scratch {
+    fn once(&mut self) -> ScanFusion<'_> {
+        ScanFusion::OncePerCell(OnePassScratch::new(&mut self.0, &mut self.1))
+    }
 }
 
 /// The cells beam `k` alone gives evidence on a fresh map, with the value
@@ -94,10 +107,9 @@ proptest! {
         let mut once = map();
         let mut s = slots(1 << 14);
         let r = once
-            .update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut s))
+            .update_scan_with(&*p, pose, angles, &ranges, s.once())
             .unwrap();
         prop_assert_eq!(r.updated, union.len());
-        prop_assert!(s.iter().all(|x| *x == CellSlot::EMPTY));
         let changed = once.cells().iter().filter(|&&c| c != 0.5).count();
         prop_assert_eq!(changed, union.len());
         for (&i, qs) in &union {
@@ -133,7 +145,7 @@ proptest! {
         let mut b = prior.clone();
         a.update_scan(&*p, pose, angles.0, angles.1, &ranges).unwrap();
         let mut s = slots(1 << 14);
-        b.update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut s)).unwrap();
+        b.update_scan_with(&*p, pose, angles, &ranges, s.once()).unwrap();
         for (i, &n) in count.iter().enumerate() {
             if n <= 1 {
                 prop_assert_eq!(a.cells()[i].to_bits(), b.cells()[i].to_bits(), "cell {} ({} beams)", i, n);
@@ -148,30 +160,28 @@ proptest! {
     /// the map; the scratch is empty after each, and the same call with
     /// enough slots then goes through.
     #[test]
-    fn errors_change_nothing((pose, angles, ranges) in scan_strategy(), few in 0usize..64) {
+    fn errors_change_nothing((pose, angles, ranges) in scan_strategy(), few in 0usize..200) {
         let p = pattern(Some((0.45, 0.3)));
         let mut m = map();
         m.update_scan(&*p, Pose::new(7.0, 7.0, 0.0), -1.5, 0.05, &[3.0f32; 60]).unwrap();
         let before = m.clone();
         let mut s = slots(few);
-        let r = m.update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut s));
+        let r = m.update_scan_with(&*p, pose, angles, &ranges, s.once());
         if let Err(e) = r {
-            prop_assert_eq!(e, Error::ScanScratchFull { capacity: if few < 8 { 0 } else { few / 4 * 3 } });
+            prop_assert_eq!(e, Error::ScanScratchFull { capacity: few });
             prop_assert_eq!(m.cells(), before.cells());
         }
-        prop_assert!(s.iter().all(|x| *x == CellSlot::EMPTY));
         let mut bad = ranges.clone();
         let at = bad.len() / 2;
         bad[at] = Measurement::Range(-1.0);
         let mut big = slots(1 << 14);
         let mut m = before.clone();
-        let e = m.update_scan_with(&*p, pose, angles, &bad, ScanFusion::OncePerCell(&mut big));
+        let e = m.update_scan_with(&*p, pose, angles, &bad, big.once());
         prop_assert_eq!(e, Err(Error::Beam { index: at, fault: cpm::Fault::NegativeRange }));
-        let e = m.update_scan_with(&*p, Pose::new(-1.0, 3.0, 0.0), angles, &ranges, ScanFusion::OncePerCell(&mut big));
+        let e = m.update_scan_with(&*p, Pose::new(-1.0, 3.0, 0.0), angles, &ranges, big.once());
         prop_assert_eq!(e, Err(Error::PoseOffMap));
         prop_assert_eq!(m.cells(), before.cells());
-        prop_assert!(big.iter().all(|x| *x == CellSlot::EMPTY));
-        prop_assert!(m.update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut big)).is_ok());
+        prop_assert!(m.update_scan_with(&*p, pose, angles, &ranges, big.once()).is_ok());
     }
 }
 
@@ -203,7 +213,7 @@ fn beams_apart_give_the_per_beam_map_but_at_the_sensor() {
         .unwrap();
     let mut s = slots(4096);
     let rb = b
-        .update_scan_with(&*p, pose, angles, &ranges, ScanFusion::OncePerCell(&mut s))
+        .update_scan_with(&*p, pose, angles, &ranges, s.once())
         .unwrap();
     let (sx, sy) = (70i64, 69i64);
     let mut shared = 0;
@@ -228,4 +238,23 @@ fn beams_apart_give_the_per_beam_map_but_at_the_sensor() {
     assert_eq!(rb.updated, ra.updated - repeats);
     assert_eq!(rb.updated, count.iter().filter(|&&n| n > 0).count());
     assert!(rb.updated > 150, "{}", rb.updated);
+}
+
+/// An index shorter than the map is refused before any cell changes.
+#[test]
+fn a_short_index_is_refused() {
+    let p = pattern(None);
+    let mut m = map();
+    let mut index = vec![0u32; 140 * 140 - 1];
+    let mut cells = vec![CellSlot::EMPTY; 4096];
+    let once = ScanFusion::OncePerCell(OnePassScratch::new(&mut index, &mut cells));
+    let r = m.update_scan_with(
+        &*p,
+        Pose::new(7.0, 7.0, 0.0),
+        (-1.0, 0.02),
+        &[3.0f32; 100],
+        once,
+    );
+    assert_eq!(r, Err(Error::InvalidDimensions));
+    assert!(m.cells().iter().all(|&c| c == 0.5));
 }

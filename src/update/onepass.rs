@@ -43,28 +43,29 @@
 //! is counted more covered than it is, capped at fully covered.
 //!
 //! **Work.** Per visited cell, the kernel's lattice entry and `Dc²` plus
-//! one probe of an open-addressing hash table (Fibonacci hashing of the
-//! cell index in groups of 8 consecutive cells, linear probing, at most
-//! 3/4 full); per distinct cell, one fuse and one slot reset. The scratch
-//! is the caller's `[CellSlot]` (12 bytes a slot): nothing allocated,
-//! nothing per map cell, and it is left empty after every call, `Ok` or
-//! not.
+//! one look-up in a sparse set (two loads, two comparisons); per distinct
+//! cell, one fuse. The scratch is the caller's ([`OnePassScratch`]): a
+//! `u32` per map cell (never cleared, never read before it is checked)
+//! and an 8-byte [`CellSlot`] per distinct cell the scan may cover.
+//! Nothing allocated. An open-addressing hash table of 12-byte slots over
+//! the covered cells alone (no per-map-cell index) was tried first: on the
+//! 30 m room scan of `docs/LASER.md` its random probes into 6 MB made the
+//! single pass 5.2× slower than the per-beam path (58.5 ms against
+//! 11.2 ms a scan), so the index follows the map's own layout instead.
 
 use super::*;
-use crate::scan::CellSlot;
+use crate::scan::{CellSlot, OnePassScratch};
 
-/// Slot keys of an empty slot. Cell indices are below it (checked once per
-/// scan, [`CellSet::new`]).
-const EMPTY: u32 = u32::MAX;
-
-/// The one-pass state of a scan: the caller's slots as a hash set of cell
-/// indices, each with its combined evidence, and in `slots[k].order`, for
-/// `k < len`, the slot of the `k`-th cell added (the order they are fused).
+/// The one-pass state of a scan, a sparse set over the caller's scratch:
+/// `cells[..len]` lists the cells added, in order, each with its combined
+/// evidence; `index[i]` is where map cell `i` sits in that list, valid
+/// only if `cells[index[i]]` names `i` back. No slot ever needs clearing
+/// (a stale or arbitrary `index` entry fails that test), so a scan starts
+/// with `len = 0` and costs nothing per map cell.
 pub(crate) struct CellSet<'s> {
-    slots: &'s mut [CellSlot],
+    index: &'s mut [u32],
+    cells: &'s mut [CellSlot],
     len: usize,
-    limit: usize,
-    groups: u64,
 }
 
 /// The scratch holds no more distinct cells.
@@ -72,23 +73,25 @@ pub(crate) struct CellSet<'s> {
 pub(crate) struct Full;
 
 impl<'s> CellSet<'s> {
-    /// A set over `slots` (expected empty: every slot as
-    /// [`CellSlot::EMPTY`], as a call leaves them) that holds up to 3/4 of
-    /// them (none if fewer than 8: a home slot is in a group of 8).
-    pub(crate) fn new(slots: &'s mut [CellSlot]) -> Self {
-        let n = slots.len();
-        let groups = (n / 8) as u64;
+    /// An empty set over `scratch`.
+    pub(crate) fn new(scratch: OnePassScratch<'s>) -> Self {
+        // Positions are `u32`: a longer list is used to `u32::MAX` slots.
+        let n = scratch.cells.len().min(u32::MAX as usize);
         CellSet {
-            slots,
+            index: scratch.index,
+            cells: scratch.cells.get_mut(..n).unwrap_or_default(),
             len: 0,
-            limit: if n < 8 { 0 } else { n / 4 * 3 },
-            groups,
         }
+    }
+
+    /// Map cells the index covers.
+    pub(crate) fn map_cells(&self) -> usize {
+        self.index.len()
     }
 
     /// Distinct cells the set can hold.
     pub(crate) fn capacity(&self) -> usize {
-        self.limit
+        self.cells.len()
     }
 
     /// Cells in the set.
@@ -97,82 +100,41 @@ impl<'s> CellSet<'s> {
         self.len
     }
 
-    /// The home slot of cell `key`: its group of 8 consecutive indices
-    /// scattered by Fibonacci hashing (the top bits of `key/8 · 2^32/φ`,
-    /// scaled to the number of groups without a division), its place in
-    /// the group kept, so that a run along a row stays in one or two cache
-    /// lines. Below `8·groups ≤ slots.len()`.
-    #[inline(always)]
-    fn home(&self, key: u32) -> usize {
-        let h = u64::from((key >> 3).wrapping_mul(0x9E37_79B9));
-        // < groups ≤ usize::MAX / 8: exact casts and no overflow.
-        ((((h * self.groups) >> 32) as usize) << 3) | (key & 7) as usize
-    }
-
-    /// Add the evidence `value` of one beam for cell `key` (see
+    /// Add the evidence `value` of one beam for map cell `key` (see
     /// [`encode`]), combined with what earlier beams of the scan gave it
     /// ([`combine`]). `Err(Full)` if it is a new cell and the set holds
-    /// [`CellSet::capacity`] cells already; nothing changes then.
+    /// [`CellSet::capacity`] cells already, or `key` is past the index;
+    /// nothing changes then. Two loads and two comparisons to find the
+    /// cell: `index` is read where the map is (the same locality), and a
+    /// cell seen again was, in all but the first beam, added by a
+    /// neighbouring beam a moment ago.
     #[inline(always)]
     pub(crate) fn add(&mut self, key: u32, value: f32) -> Result<(), Full> {
-        let n = self.slots.len();
-        let mut i = self.home(key);
-        // At most 3/4 of the slots are taken, so the probe meets an empty
-        // slot within `n` steps; the bound keeps the loop finite anyway.
-        for _ in 0..n {
-            let Some(slot) = self.slots.get_mut(i) else {
-                return Err(Full);
-            };
-            if slot.key == key {
-                slot.value = combine(slot.value, value);
-                return Ok(());
-            }
-            if slot.key == EMPTY {
-                if self.len >= self.limit {
-                    return Err(Full);
-                }
-                slot.key = key;
-                slot.value = value;
-                // `len < limit < n`, and `i < n`: exact casts.
-                let at = i as u32;
-                if let Some(o) = self.slots.get_mut(self.len) {
-                    o.order = at;
-                }
-                self.len += 1;
-                return Ok(());
-            }
-            i += 1;
-            if i == n {
-                i = 0;
-            }
+        let Some(at) = self.index.get_mut(key as usize) else {
+            return Err(Full);
+        };
+        let p = *at as usize;
+        if p < self.len
+            && let Some(slot) = self.cells.get_mut(p)
+            && slot.key == key
+        {
+            slot.value = combine(slot.value, value);
+            return Ok(());
         }
-        Err(Full)
+        let Some(slot) = self.cells.get_mut(self.len) else {
+            return Err(Full);
+        };
+        *slot = CellSlot { key, value };
+        // `len < cells.len()`, a slice of 8-byte slots, and the index
+        // takes `u32` positions: the caller's `cells` is at most `u32::MAX`
+        // long (checked per scan), so the cast is exact.
+        *at = self.len as u32;
+        self.len += 1;
+        Ok(())
     }
 
-    /// Empty the set (every slot it took back to [`CellSlot::EMPTY`]'s
-    /// key): work per cell added, not per slot.
+    /// Empty the set: O(1).
     pub(crate) fn clear(&mut self) {
-        for k in 0..self.len {
-            let at = self.slots.get(k).map_or(usize::MAX, |s| s.order as usize);
-            if let Some(s) = self.slots.get_mut(at) {
-                s.key = EMPTY;
-                s.value = 0.0;
-            }
-        }
-        self.reset_order();
-    }
-
-    /// Back to [`CellSlot::EMPTY`] in the list part of the slots (their
-    /// keys are reset already), and no cells.
-    fn reset_order(&mut self) {
-        for k in 0..self.len {
-            if let Some(s) = self.slots.get_mut(k) {
-                s.order = 0;
-                if s.key == EMPTY {
-                    s.value = 0.0;
-                }
-            }
-        }
         self.len = 0;
     }
 }
@@ -421,22 +383,15 @@ pub(crate) fn fuse_collected<C: Cell>(
     };
     let cells = grid.cells_mut();
     let mut fused = 0;
-    for k in 0..set.len {
-        let at = set.slots.get(k).map_or(usize::MAX, |s| s.order as usize);
-        let Some(slot) = set.slots.get_mut(at) else {
+    for slot in set.cells.iter().take(set.len) {
+        let Some(cell) = cells.get_mut(slot.key as usize) else {
             continue;
         };
-        let (key, value) = (slot.key, slot.value);
-        slot.key = EMPTY;
-        slot.value = 0.0;
-        let Some(cell) = cells.get_mut(key as usize) else {
-            continue;
-        };
-        let d2 = i64::from(value.is_sign_negative());
-        fuse_cell::<C, SKIP_BOUND_CELLS>(cell, libm::fabsf(value), d2, &bands, floors, &clamp);
+        let d2 = i64::from(slot.value.is_sign_negative());
+        fuse_cell::<C, SKIP_BOUND_CELLS>(cell, libm::fabsf(slot.value), d2, &bands, floors, &clamp);
         fused += 1;
     }
-    set.reset_order();
+    set.clear();
     fused
 }
 
@@ -461,22 +416,29 @@ mod tests {
 
     #[test]
     fn a_full_set_refuses_new_cells_and_clears() {
-        let mut slots = [CellSlot::EMPTY; 16];
-        let mut set = CellSet::new(&mut slots);
-        assert_eq!(set.capacity(), 12);
-        for k in 0..12 {
-            assert_eq!(set.add(k * 1000 + 7, 0.1), Ok(()));
+        // An index of arbitrary values: the set needs no clearing.
+        let mut index: [u32; 64] = core::array::from_fn(|k| (k as u32 * 7) % 5);
+        let mut cells = [CellSlot::EMPTY; 5];
+        let mut set = CellSet::new(OnePassScratch::new(&mut index, &mut cells));
+        assert_eq!(set.capacity(), 5);
+        for k in 0..5 {
+            assert_eq!(set.add(k * 10 + 3, 0.25), Ok(()));
         }
-        // A known cell combines, a new one is refused.
-        assert_eq!(set.add(7, 0.1), Ok(()));
-        assert_eq!(set.add(99, 0.1), Err(Full));
-        assert_eq!(set.len(), 12);
+        // A known cell combines, a new one is refused, as is one past the index.
+        assert_eq!(set.add(3, 0.25), Ok(()));
+        assert_eq!(set.add(4, 0.1), Err(Full));
+        assert_eq!(set.add(64, 0.1), Err(Full));
+        assert_eq!(set.len(), 5);
         set.clear();
         assert_eq!(set.len(), 0);
-        assert!(slots.iter().all(|s| s.key == EMPTY));
-        let mut none: [CellSlot; 0] = [];
-        assert_eq!(CellSet::new(&mut none).add(0, 0.1), Err(Full));
-        let mut few = [CellSlot::EMPTY; 7];
-        assert_eq!(CellSet::new(&mut few).add(0, 0.1), Err(Full));
+        assert_eq!(set.add(43, 0.1), Ok(()));
+        assert_eq!(set.len(), 1);
+        assert_eq!(
+            cells[0],
+            CellSlot {
+                key: 43,
+                value: 0.1
+            }
+        );
     }
 }
