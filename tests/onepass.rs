@@ -258,3 +258,49 @@ fn a_short_index_is_refused() {
     assert_eq!(r, Err(Error::InvalidDimensions));
     assert!(m.cells().iter().all(|&c| c == 0.5));
 }
+
+/// On a rolling window whose ring has wrapped, the one-pass scan stores
+/// the bits it stores on a fixed grid of the same lattice.
+#[test]
+fn a_rolling_window_gets_the_fixed_grid_bits() {
+    let fov = FieldOfView::new(2.8, 1f32.to_radians(), 0.0).unwrap();
+    let p: Box<Pattern<N>> = Box::new(Pattern::new(&fov, CS, 1).unwrap());
+    let lattice = Geometry::new(CS, 0.0, 0.0).unwrap();
+    let mut rolling: Box<cpm::RollingGrid<64, 64>> = Box::new(cpm::RollingGrid::new(lattice));
+    rolling.recenter(5.0, 5.0, |_, _, _| {}).unwrap();
+    rolling.recenter(6.37, 5.81, |_, _, _| {}).unwrap();
+    let mut fixed = map();
+    let pose = Pose::new(6.37, 5.81, 0.4);
+    let ranges: Vec<f32> = (0..200).map(|k| 0.5 + (k % 23) as f32 * 0.11).collect();
+    let angles = (-1.7, 0.017);
+    let mut s = slots(1 << 13);
+    let mut index = vec![7u32; 64 * 64];
+    let mut list = vec![CellSlot::EMPTY; 1 << 13];
+    let a = rolling
+        .view_mut()
+        .update_scan_with(
+            &*p,
+            pose,
+            angles,
+            &ranges,
+            ScanFusion::OncePerCell(OnePassScratch::new(&mut index, &mut list)),
+        )
+        .unwrap();
+    let b = fixed
+        .update_scan_with(&*p, pose, angles, &ranges, s.once())
+        .unwrap();
+    assert_eq!(a, b);
+    assert!(a.updated > 500, "{}", a.updated);
+    let (ox, oy) = rolling.window_origin();
+    for iy in 0..64 {
+        for ix in 0..64 {
+            let (gx, gy) = (ox + ix, oy + iy);
+            let want = fixed.probability(gx as usize, gy as usize).unwrap();
+            assert_eq!(
+                rolling.probability_global(gx, gy).map(f32::to_bits),
+                Some(want.to_bits()),
+                "({gx}, {gy})"
+            );
+        }
+    }
+}

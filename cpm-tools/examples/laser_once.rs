@@ -19,7 +19,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Parser;
-use cpm::{CellSlot, FieldOfView, OnePassScratch, PatternSlice, PatternSpec, ScanFusion};
+use cpm::{
+    CellSlot, Clamp, FieldOfView, NoEcho, OnePassScratch, PatternSlice, PatternSpec, ScanFusion,
+};
 use cpm_tools::HeapGrid;
 use cpm_tools::eval::{self, Fit, Reference};
 use cpm_tools::mapio::Occupancy;
@@ -36,6 +38,64 @@ struct Args {
     /// Range mapped, metres.
     #[arg(long, default_value = "30")]
     range: f32,
+    /// Also search `examples/realdata.rs`'s grid of 120 settings at this
+    /// cell size for each fusion, and cross-validate setting and fusion.
+    #[arg(long)]
+    search: Option<f32>,
+}
+
+/// `examples/realdata.rs`'s grid: 2 × 5 × 3 × 2 × 2 = 120 settings.
+fn grid(cell: f32, range: f32) -> Vec<Settings> {
+    let mut out = Vec::new();
+    for no_return in [NoEcho::Ignore, NoEcho::FreeUpTo(5.0)] {
+        for free_floor in [0.40, 0.43, 0.45, 0.47, 0.48] {
+            for occupied_floor in [0.2, 0.3, 0.36] {
+                for clamp in [Clamp::PAPER, Clamp::new(0.01, 0.99).unwrap_or(Clamp::PAPER)] {
+                    for oversample in [1, 2] {
+                        out.push(Settings {
+                            cell_size: cell,
+                            max_range: range,
+                            no_return,
+                            free_floor,
+                            occupied_floor,
+                            certainty_floor: None,
+                            clamp,
+                            oversample,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+fn describe(s: &Settings) -> String {
+    format!(
+        "{:?} free {:.2} occ {:.2} clamp {} x{}",
+        s.no_return,
+        s.free_floor,
+        s.occupied_floor,
+        if s.clamp == Clamp::PAPER {
+            "paper"
+        } else {
+            "0.01"
+        },
+        s.oversample
+    )
+}
+
+/// The setting of the grid with the largest slack (the first of equals).
+fn best_of(rows: &[(Scores, f64)]) -> usize {
+    let mut out = 0;
+    let mut top = f64::NEG_INFINITY;
+    for (k, (_, sl)) in rows.iter().enumerate() {
+        if *sl > top {
+            top = *sl;
+            out = k;
+        }
+    }
+    out
 }
 
 const LOGS: [&str; 2] = ["aces", "csail"];
@@ -124,7 +184,9 @@ fn map_log(log: &Path, settings: Settings, like: &HeapGrid, once: bool) -> (Heap
             } else {
                 ScanFusion::PerBeam
             };
-            if let Ok(u) = view.update_scan_with(&pattern, pose, (start, step), &sweep.readings, fusion) {
+            if let Ok(u) =
+                view.update_scan_with(&pattern, pose, (start, step), &sweep.readings, fusion)
+            {
                 fused += u.updated;
             }
         } else {
@@ -159,8 +221,13 @@ fn main() {
         paper.max_range = args.range;
         let r = replay(&path, paper, true);
         let fits = [
-            r.map.view().ok().and_then(|v| eval::fit(&reference, &v).ok()),
-            r.baseline.as_ref().and_then(|b| eval::fit(&reference, b).ok()),
+            r.map
+                .view()
+                .ok()
+                .and_then(|v| eval::fit(&reference, &v).ok()),
+            r.baseline
+                .as_ref()
+                .and_then(|b| eval::fit(&reference, b).ok()),
         ];
         let Some((fit, _)) = fits
             .into_iter()
@@ -242,5 +309,114 @@ fn main() {
             );
         }
     }
+    if let Some(cell) = args.search {
+        search(&args, cell);
+    }
     println!("done in {:.0} s", started.elapsed().as_secs_f64());
+}
+
+/// The grid for each fusion on each log; cross-validation of the setting
+/// for each fusion, and of the fusion with its setting.
+fn search(args: &Args, cell: f32) {
+    let settings = grid(cell, args.range);
+    // table[log][fusion][setting]
+    let mut table = vec![vec![Vec::new(); 2]; 2];
+    for (li, name) in LOGS.iter().enumerate() {
+        let path = args.data.join(format!("{name}-corrected.log.gz"));
+        let reference = Reference::open(&args.data.join(format!("{name}-corrected.png")))
+            .unwrap_or_else(|e| fail(&e.to_string()));
+        let mut paper = Settings::paper();
+        paper.cell_size = 0.1;
+        paper.max_range = args.range;
+        let r = replay(&path, paper, true);
+        let fits = [
+            r.map
+                .view()
+                .ok()
+                .and_then(|v| eval::fit(&reference, &v).ok()),
+            r.baseline
+                .as_ref()
+                .and_then(|b| eval::fit(&reference, b).ok()),
+        ];
+        let Some((fit, _)) = fits
+            .into_iter()
+            .flatten()
+            .max_by(|a, b| a.1.f1.total_cmp(&b.1.f1))
+        else {
+            fail("no placement")
+        };
+        let like = replay(
+            &path,
+            Settings {
+                cell_size: cell,
+                max_range: args.range,
+                ..Settings::recommended_laser()
+            },
+            true,
+        );
+        let b = like
+            .baseline
+            .as_ref()
+            .unwrap_or_else(|| fail("no baseline"));
+        let base = Scores::of(&reference, b, &fit);
+        for s in &settings {
+            for (fi, once) in [false, true].into_iter().enumerate() {
+                let (map, _, _) = map_log(&path, *s, &like.map, once);
+                let v = map.view().unwrap_or_else(|_| fail("view"));
+                let sc = Scores::of(&reference, &v, &fit);
+                table[li][fi].push((sc, sc.slack(&base)));
+            }
+        }
+        eprintln!("laser_once: {name} searched");
+        for (fi, fusion) in ["per beam", "once"].iter().enumerate() {
+            let k = best_of(&table[li][fi]);
+            let Some(&(sc, sl)) = table[li][fi].get(k) else {
+                fail("empty grid")
+            };
+            println!(
+                "search {}cm {name}: best {fusion}: {} F1 {:.3} free {:.1}% occ.fr {:.1}% slack {:+.1}",
+                (cell * 100.0).round(),
+                describe(&settings[k]),
+                sc.f1,
+                100.0 * sc.free,
+                100.0 * sc.occupied_free,
+                sl
+            );
+        }
+    }
+    let best = |li: usize, fis: &[usize]| -> (usize, usize) {
+        let mut out = (0, 0);
+        let mut top = f64::NEG_INFINITY;
+        for &fi in fis {
+            for (k, (_, sl)) in table[li][fi].iter().enumerate() {
+                if *sl > top {
+                    top = *sl;
+                    out = (fi, k);
+                }
+            }
+        }
+        out
+    };
+    for (train, test) in [(0, 1), (1, 0)] {
+        for (fis, what) in [
+            (&[0][..], "per beam"),
+            (&[1][..], "once"),
+            (&[0, 1][..], "either"),
+        ] {
+            let (fi, k) = best(train, fis);
+            let (sc, sl) = table[test][fi][k];
+            println!(
+                "search cross-validation {}cm, {what}: chosen on {}: {} {}, scored on {}: F1 {:.3} free {:.1}% occ.fr {:.1}% slack {:+.1}",
+                (cell * 100.0).round(),
+                LOGS[train],
+                ["per beam", "once"][fi],
+                describe(&settings[k]),
+                LOGS[test],
+                sc.f1,
+                100.0 * sc.free,
+                100.0 * sc.occupied_free,
+                sl
+            );
+        }
+    }
 }
