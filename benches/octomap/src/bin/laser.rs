@@ -91,7 +91,10 @@ fn compare(range: f32, rounds: usize) {
     let fov = FieldOfView::new(range, 1f32.to_radians(), 0.0).expect("fov");
     let mut p: Box<Pattern<200_000>> = Box::new(Pattern::empty());
     p.build(&fov, CS, 1).expect("pattern");
-    let (w, h) = ((HALL.0 / CS).round() as usize, (HALL.1 / CS).round() as usize);
+    let (w, h) = (
+        (HALL.0 / CS).round() as usize,
+        (HALL.1 / CS).round() as usize,
+    );
     let geometry = Geometry::new(CS, 0.0, 0.0).expect("geometry");
     let mut a_cells = vec![0.5f32; w * h];
     let mut b_cells = vec![0.5f32; w * h];
@@ -132,7 +135,13 @@ fn compare(range: f32, rounds: usize) {
     // Touched per scan (untimed, first scan on fresh maps).
     let ua = a.update_scan(&*p, pose, start, inc, &ranges).expect("scan");
     let ub = b
-        .update_scan_with(&*p, pose, (start, inc), &ranges, ScanFusion::OncePerCell(OnePassScratch::new(&mut index, &mut slots)))
+        .update_scan_with(
+            &*p,
+            pose,
+            (start, inc),
+            &ranges,
+            ScanFusion::OncePerCell(OnePassScratch::new(&mut index, &mut slots)),
+        )
         .expect("one pass");
     let t_rays = rays.insert_scan(&fov, pose, start, inc, &some);
     let t_tree = tree.touched(&points, SENSOR, maxrange);
@@ -141,7 +150,10 @@ fn compare(range: f32, rounds: usize) {
 
     let mut run_a = || {
         for _ in 0..REPEAT {
-            black_box(a.update_scan(&*p, black_box(pose), start, inc, &ranges).ok());
+            black_box(
+                a.update_scan(&*p, black_box(pose), start, inc, &ranges)
+                    .ok(),
+            );
         }
     };
     let mut run_b = || {
