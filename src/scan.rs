@@ -166,13 +166,8 @@ impl<C: Cell> GridViewMut<'_, C> {
         increment: f32,
         readings: &[M],
     ) -> Result<ScanUpdate, Error> {
-        self.update_scan_with(
-            pattern,
-            sensor,
-            (start, increment),
-            readings,
-            ScanFusion::PerBeam,
-        )
+        let pattern = pattern.pattern_ref();
+        self.scan::<false, M>(&pattern, sensor, (start, increment), readings, None)
     }
 
     /// [`GridViewMut::update_scan`], the beams fused as `fusion` says:
@@ -222,11 +217,38 @@ impl<C: Cell> GridViewMut<'_, C> {
         fusion: ScanFusion<'_>,
     ) -> Result<ScanUpdate, Error> {
         let pattern = pattern.pattern_ref();
+        match fusion {
+            ScanFusion::PerBeam => {
+                self.scan::<false, M>(&pattern, sensor, (start, increment), readings, None)
+            }
+            ScanFusion::OncePerCell(scratch) => self.scan::<true, M>(
+                &pattern,
+                sensor,
+                (start, increment),
+                readings,
+                Some(CellSet::new(scratch)),
+            ),
+        }
+    }
+
+    /// The scan: with `ONCE` the beams' cells collected into `set` and
+    /// fused once each after the last beam, without it each beam fused as
+    /// it comes (`set` unused: a separate copy, so that `update_scan`'s
+    /// code is the per-beam loop alone).
+    #[inline(always)]
+    fn scan<const ONCE: bool, M: Into<Measurement> + Copy>(
+        &mut self,
+        pattern: &crate::pattern::PatternRef<'_>,
+        sensor: Pose,
+        (start, increment): (f32, f32),
+        readings: &[M],
+        mut set: Option<CellSet<'_>>,
+    ) -> Result<ScanUpdate, Error> {
         sensor.check()?;
         if !start.is_finite() || !increment.is_finite() {
             return Err(Error::NonFinite);
         }
-        check_cell_size(&pattern, self)?;
+        check_cell_size(pattern, self)?;
         check_extent(self)?;
         for (k, &m) in readings.iter().enumerate() {
             Reading::new(m, &pattern.meta.fov).map_err(|e| Error::at_beam(k, e))?;
@@ -236,17 +258,13 @@ impl<C: Cell> GridViewMut<'_, C> {
             .ok_or(Error::PoseOffMap)?;
         let first = sensor.theta + start;
         check_headings(first, increment, readings.len())?;
-        let n_cells = self.cells_mut().len();
-        let mut set = match fusion {
-            ScanFusion::PerBeam => None,
-            ScanFusion::OncePerCell(scratch) => {
-                let set = CellSet::new(scratch);
-                if u32::try_from(n_cells).is_err() || set.map_cells() < n_cells {
-                    return Err(Error::InvalidDimensions);
-                }
-                Some(set)
+        let n_cells = if ONCE { self.cells_mut().len() } else { 0 };
+        if ONCE {
+            let short = set.as_ref().is_none_or(|s| s.map_cells() < n_cells);
+            if u32::try_from(n_cells).is_err() || short {
+                return Err(Error::InvalidDimensions);
             }
-        };
+        }
 
         let step = sincos(increment);
         let mut rotation = (0.0, 1.0);
@@ -264,24 +282,25 @@ impl<C: Cell> GridViewMut<'_, C> {
             };
             let beam = Pose::new(sensor.x, sensor.y, theta);
             let u = match set.as_mut() {
-                None => apply_rotated(&pattern, self, &beam, rotation, reading),
-                Some(set) => {
+                Some(set) if ONCE => {
                     let layout = *self.layout();
-                    match collect_beam(&pattern, (&layout, n_cells), &beam, rotation, reading, set)
-                    {
+                    let cells = (&layout, n_cells);
+                    match collect_beam(pattern, cells, &beam, rotation, reading, set) {
                         Ok(u) => u,
+                        // Nothing fused yet: the map is as it was.
                         Err(_) => {
-                            // Nothing fused yet: the map is as it was.
-                            let capacity = set.capacity();
-                            return Err(Error::ScanScratchFull { capacity });
+                            return Err(Error::ScanScratchFull {
+                                capacity: set.capacity(),
+                            });
                         }
                     }
                 }
+                _ => apply_rotated(pattern, self, &beam, rotation, reading),
             };
             total.add(&u);
         }
-        if let Some(set) = set.as_mut() {
-            total.updated = fuse_collected(&pattern, self, set);
+        if ONCE && let Some(set) = set.as_mut() {
+            total.updated = fuse_collected(pattern, self, set);
         }
         Ok(total)
     }
