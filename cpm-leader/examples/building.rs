@@ -29,11 +29,11 @@ use cpm_leader::leader::Leader;
 use cpm_leader::robot::{RobotConfig, RobotEnd};
 use cpm_leader::store::{MemStore, RedbStore, Store};
 use cpm_tools::mapio::Occupancy;
+use cpm_tools::sim::office;
 use cpm_tools::sim::render::{Image, robot_colour};
 use cpm_tools::sim::robot::{Drive, Robot};
 use cpm_tools::sim::scenario::truth;
 use cpm_tools::sim::sonar::SonarModel;
-use cpm_tools::sim::world::{Polygon, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -79,92 +79,6 @@ struct Args {
     /// touring their rooms.
     #[arg(long)]
     wander: bool,
-}
-
-/// The doors' x (room middles) of the two blocks of rooms.
-const DOORS: [f32; 6] = [3.77, 11.3, 18.83, 29.17, 36.7, 44.23];
-
-/// A tour through rooms (door x, upper side?): along the corridor to the
-/// door, a loop around the room, back out; then the next room. Driven in a
-/// loop, so the robot comes back to where it was.
-fn tour(rooms: &[(f32, bool)]) -> Vec<[f32; 2]> {
-    let mut points = Vec::new();
-    for &(x, top) in rooms {
-        let (near, far) = if top { (20.5, 29.5) } else { (11.5, 2.5) };
-        points.extend_from_slice(&[
-            [x, 16.0],
-            [x, near],
-            [x - 2.6, near],
-            [x - 2.6, far],
-            [x + 2.6, far],
-            [x + 2.6, near],
-            [x, near],
-            [x, 16.0],
-        ]);
-    }
-    points
-}
-
-/// The office floor: a corridor along x and one along y (2.8 m wide), rooms
-/// of 6 m on both sides with 1.2 m doors, 15 cm walls.
-fn building() -> Result<World, Box<dyn std::error::Error>> {
-    let (w, h) = (48.0f32, 32.0f32);
-    let mut world = World::new(w, h)?;
-    let t = 0.15;
-    let (cy0, cy1) = (14.6f32, 17.4f32);
-    let (cx0, cx1) = (22.6f32, 25.4f32);
-    let room = 6.0f32;
-    let door = 1.2f32;
-    // The four blocks of rooms: x range, and the y of the wall on the
-    // corridor with the y of the far (outer) wall.
-    for &(x0, x1) in &[(0.0f32, cx0), (cx1, w)] {
-        for &(y_corr, y_far) in &[(cy0, 0.0f32), (cy1, h)] {
-            let (ylo, yhi) = if y_far < y_corr {
-                (y_corr - t, y_corr)
-            } else {
-                (y_corr, y_corr + t)
-            };
-            // Rooms along the block, the last one taking what is left.
-            let n = ((x1 - x0) / room).floor().max(1.0) as usize;
-            let width = (x1 - x0) / n as f32;
-            for k in 0..n {
-                let a = x0 + k as f32 * width;
-                let b = a + width;
-                // Corridor wall with a door in the middle of the room.
-                let mid = (a + b) / 2.0;
-                world.add(Polygon::rectangle(a, ylo, mid - door / 2.0, yhi)?);
-                world.add(Polygon::rectangle(mid + door / 2.0, ylo, b, yhi)?);
-                // Partition between rooms.
-                if k + 1 < n {
-                    let (p0, p1) = if y_far < y_corr {
-                        (y_far, y_corr)
-                    } else {
-                        (y_corr, y_far)
-                    };
-                    world.add(Polygon::rectangle(b - t / 2.0, p0, b + t / 2.0, p1)?);
-                }
-            }
-            // The block's wall on the vertical corridor.
-            let xw = if x1 <= cx0 { x1 - t } else { x0 };
-            let (p0, p1) = if y_far < y_corr {
-                (y_far, y_corr)
-            } else {
-                (y_corr, y_far)
-            };
-            world.add(Polygon::rectangle(xw, p0, xw + t, p1)?);
-        }
-    }
-    // Furniture: a table in some rooms.
-    for &(x, y) in &[
-        (3.0f32, 5.0f32),
-        (15.0, 26.0),
-        (34.0, 6.0),
-        (44.0, 24.0),
-        (9.0, 22.0),
-    ] {
-        world.add(Polygon::rectangle(x, y, x + 1.6, y + 0.8)?);
-    }
-    Ok(world)
 }
 
 struct Outcome {
@@ -216,7 +130,7 @@ fn run<C: Cell, S: Store + 'static>(
     db: Option<PathBuf>,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let started = Instant::now();
-    let world = building()?;
+    let world = office::building()?;
     let clamp = Clamp::PAPER;
     let geometry = Geometry::new(CELL, -MARGIN, -MARGIN)?;
     let cells = |e: f32| ((e + 2.0 * MARGIN) / CELL - 1e-3).ceil() as usize;
@@ -227,37 +141,17 @@ fn run<C: Cell, S: Store + 'static>(
     pattern.build(&sonar.fov(), CELL, 1)?;
     let rig = Rig::rc_tank(&*pattern);
 
-    let starts = [
-        Pose::new(4.0, 16.0, 0.0),
-        Pose::new(16.0, 16.0, std::f32::consts::PI),
-        Pose::new(24.0, 4.0, std::f32::consts::FRAC_PI_2),
-        Pose::new(24.0, 28.0, -std::f32::consts::FRAC_PI_2),
-        Pose::new(42.0, 16.0, std::f32::consts::PI),
-    ];
-    // Twelve rooms, dealt to the five robots in turn.
-    let rooms: Vec<(f32, bool)> = DOORS
-        .iter()
-        .flat_map(|&x| [(x, false), (x, true)])
-        .collect();
-    let mut robots: Vec<Robot> = starts
-        .iter()
-        .enumerate()
-        .map(|(i, &p)| {
-            let drive = if args.wander {
-                Drive::Wander
-            } else {
-                let mine: Vec<_> = rooms
-                    .iter()
-                    .copied()
-                    .skip(i)
-                    .step_by(starts.len())
-                    .collect();
-                Drive::Script(tour(&mine))
-            };
-            Robot::new(p, drive)
+    // The five robots of the office floor: its starts, the twelve rooms
+    // dealt to them in turn.
+    let team = office::STARTS.len();
+    let starts: Vec<Pose> = (0..team).map(|i| office::robot(i, team).0).collect();
+    let mut robots: Vec<Robot> = (0..team)
+        .map(|i| {
+            let (start, drive) = office::robot(i, team);
+            Robot::new(start, if args.wander { Drive::Wander } else { drive })
         })
         .collect::<Result<_, _>>()?;
-    let mut rngs: Vec<ChaCha8Rng> = (0..starts.len())
+    let mut rngs: Vec<ChaCha8Rng> = (0..team)
         .map(|i| ChaCha8Rng::seed_from_u64(args.seed ^ (0x9e37_79b9_7f4a_7c15u64 * (i as u64 + 1))))
         .collect();
     let config = RobotConfig {
@@ -274,7 +168,7 @@ fn run<C: Cell, S: Store + 'static>(
             RobotEnd::new(i as u8, 1, frame, clamp, corner, config)
         })
         .collect::<Result<_, _>>()?;
-    let mut full: Vec<Vec<C>> = (0..starts.len())
+    let mut full: Vec<Vec<C>> = (0..team)
         .map(|_| {
             let mut m = vec![C::UNKNOWN; width * height];
             GridViewMut::from_slice(&mut m, width, height, geometry, clamp).map(|mut v| {

@@ -13,10 +13,13 @@
 //! - [`render`]: maps, ground truth and paths as PNG pictures;
 //! - [`scenario`]: the paper's experiment, a team of robots mapping a world
 //!   and exchanging maps with a team leader;
+//! - [`office`]: a 48 m × 32 m office floor and tours of its rooms, for
+//!   roaming robots;
 //! - [`frames`]: the same team with every robot in its own frame, placed
 //!   by the leader from the maps alone.
 
 pub mod frames;
+pub mod office;
 pub mod render;
 pub mod robot;
 pub mod scenario;
