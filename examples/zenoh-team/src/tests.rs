@@ -277,7 +277,35 @@ fn a_leader_over_a_link_places_robots_in_unknown_frames_as_the_in_process_one() 
         };
         assert_eq!(s["placement"]["kind"].as_str(), Some(kind));
         assert_eq!(s["attempts"].as_u64(), Some(m.attempts as u64));
+        if let Placement::Apart(r) = m.placement {
+            assert_eq!(
+                s["placement"]["why"].as_str(),
+                Some(
+                    r.map_or("not tried".to_string(), |r| r.to_string())
+                        .as_str()
+                )
+            );
+        }
+        assert_eq!(
+            s["placement"]["at"].as_f64(),
+            match m.placement {
+                Placement::Candidate { at, .. } | Placement::Placed { at, .. } =>
+                    Some(f64::from(at)),
+                _ => None,
+            }
+        );
+        // The leader's copy of the robot's path (its start and 41
+        // exchanges), which its collision check reads.
+        assert_eq!(m.path.len(), 42);
+        assert!(crate::frames::run::same_path(&s["path"], &m.path));
     }
+    // The leader's collision check decides here: robot 2's last estimate
+    // puts its start on robot 1's (without the check it is placed, wrongly,
+    // at 70 s), so a leader that skipped it would differ above.
+    assert!(team.members().iter().any(|m| matches!(
+        m.placement,
+        Placement::Apart(Some(cpm_tools::align::Refusal::Collision { .. }))
+    )));
     // Every robot but the first was tried at every attempt it was not
     // placed by (8 align rounds and the last exchange's).
     assert!(team.members().iter().skip(1).all(|m| m.attempts > 0));

@@ -7,7 +7,13 @@
 //! `Params::distinct` and 5°), and only then fuses that robot's slot into
 //! the team map through the frame (`GridViewMut::merge_transformed`, Eq. 6).
 //! Before that the robot's map is kept apart: in its slot, never in the team
-//! map.
+//! map. An estimate passes two checks besides the maps' own: the maps share
+//! floor (`Params::min_free_overlap`, inside `estimate`), and the frame
+//! keeps the robot apart from robot 1 and every placed robot at every
+//! exchange (`cpm_tools::align::paths_apart` with
+//! `FramesConfig::body_radius`): each robot sends its position in its own
+//! frame with its shape and at every exchange, and the leader keeps each
+//! robot's path.
 //!
 //! This is the policy of the in-process `cpm_tools::sim::frames::FramedTeam`
 //! (`cargo run --release --example team -- --unknown-frames`), split into
@@ -34,7 +40,7 @@ use cpm::exchange::{Change, apply_changes, collect_changes};
 use cpm::wire::{self, Expect, Packet, UpdateHeader};
 use cpm::{Clamp, Geometry, GridView, PatternSlice, PatternSpec, Pose, RC_TANK_MOUNTS, Rig};
 use cpm_tools::HeapGrid;
-use cpm_tools::align::{Params, estimate};
+use cpm_tools::align::{Params, Refusal, estimate, paths_apart};
 use cpm_tools::sim::frames::{FramesConfig, Placement};
 use cpm_tools::sim::robot::{Drive, MapProbe, Robot, Tracker, paper_team};
 use cpm_tools::sim::sonar::SonarModel;
@@ -224,6 +230,9 @@ pub struct FramedRobot {
     changes: Vec<Change>,
     buf: Vec<u8>,
     sequence: u16,
+    /// Its position in its own frame as it believes it now (at the start,
+    /// its frame's origin), as `FramedTeam` tracks it.
+    here: (f32, f32),
     /// Wire bytes sent.
     pub wire_bytes: u64,
     /// Wire packets sent.
@@ -252,6 +261,7 @@ impl FramedRobot {
         };
         let (frame, shape) = shape_of(c, &shared.world, i, robot.pose())?;
         let grid = || HeapGrid::with_clamp(shape.width, shape.height, shape.geometry, CLAMP);
+        let start = compose(inverse(frame), robot.pose());
         Ok(FramedRobot {
             id: k,
             robot,
@@ -271,6 +281,7 @@ impl FramedRobot {
             ],
             buf: vec![0; packet.max(32)],
             sequence: 0,
+            here: (start.x, start.y),
             wire_bytes: 0,
             packets: 0,
             cycles: 0,
@@ -290,6 +301,7 @@ impl FramedRobot {
         });
         let believed = shared.tracker.observe(truth, &mut self.rng);
         let own = compose(inverse(self.frame), believed);
+        self.here = (own.x, own.y);
         let mut map = self.map.view_mut()?;
         map.update_rig(&rig, own, &readings)?;
         let front = readings.get(..5).unwrap_or(&[]);
@@ -333,6 +345,15 @@ impl FramedRobot {
         Ok(())
     }
 
+    /// Its position message: where it is now in its own frame (sent after
+    /// its shape and at every exchange, before the mark).
+    pub fn position(&self) -> Vec<u8> {
+        let mut m = vec![POSITION];
+        m.extend_from_slice(&self.here.0.to_le_bytes());
+        m.extend_from_slice(&self.here.1.to_le_bytes());
+        m
+    }
+
     /// The robot's map.
     pub fn map(&self) -> &HeapGrid {
         &self.map
@@ -343,6 +364,9 @@ impl FramedRobot {
 pub const SHAPE: u8 = b'G';
 /// First byte of an update body: a wire update packet follows.
 pub const WIRE: u8 = b'W';
+/// First byte of an update body: the robot's position in its own frame,
+/// x and y (f32 LE).
+pub const POSITION: u8 = b'P';
 /// First byte of an update body: the end of an exchange; cycle (u64 LE)
 /// and whether it is the last one follow.
 pub const MARK: u8 = b'M';
@@ -362,6 +386,9 @@ pub struct Seat {
     slot: Option<HeapGrid>,
     queue: VecDeque<Vec<u8>>,
     reached: bool,
+    /// The robot's positions in its own frame, at the start and at every
+    /// exchange (`FramedMember::path`).
+    pub path: Vec<(f32, f32)>,
     /// The placement.
     pub placement: Placement,
     /// Estimates tried.
@@ -374,6 +401,7 @@ pub struct Seat {
 /// the team map (in robot 0's frame).
 pub struct Placer {
     params: Params,
+    body_radius: f32,
     align_cycles: u64,
     /// The robots.
     pub seats: Vec<Seat>,
@@ -401,10 +429,12 @@ fn same_frame(a: Pose, b: Pose, distinct: f32) -> bool {
 }
 
 impl Placer {
-    /// For `robots` robots, aligning every `align_cycles` cycles.
-    pub fn new(robots: usize, params: Params, align_cycles: u64) -> Self {
+    /// For `robots` robots of `c` (its `align` and `body_radius`),
+    /// aligning every `align_cycles` cycles.
+    pub fn new(robots: usize, c: &FramesConfig, align_cycles: u64) -> Self {
         Placer {
-            params,
+            params: c.align,
+            body_radius: c.body_radius,
             align_cycles: align_cycles.max(1),
             seats: (0..robots)
                 .map(|i| Seat {
@@ -412,6 +442,7 @@ impl Placer {
                     slot: None,
                     queue: VecDeque::new(),
                     reached: false,
+                    path: Vec::new(),
                     placement: if i == 0 {
                         Placement::Reference
                     } else {
@@ -481,6 +512,14 @@ impl Placer {
                     apply_changes(&mut slot.view_mut()?, &self.changes)?;
                     self.packets += 1;
                 }
+                Some((&POSITION, b)) => {
+                    let f = |i: usize| Some(f32::from_le_bytes(b.get(i..i + 4)?.try_into().ok()?));
+                    let (Some(x), Some(y)) = (f(0), f(4)) else {
+                        self.rejected += 1;
+                        continue;
+                    };
+                    seat.path.push((x, y));
+                }
                 Some((&MARK, b)) => {
                     let cycle = u64::from_le_bytes(
                         b.get(..8)
@@ -540,7 +579,8 @@ impl Placer {
                 continue;
             };
             let started = Instant::now();
-            let got = estimate(team, slot, &self.params);
+            let got = estimate(team, slot, &self.params)
+                .and_then(|e| self.apart_from_known(i, e.frame).map(|()| e));
             let Some(m) = self.seats.get_mut(i) else {
                 continue;
             };
@@ -558,6 +598,30 @@ impl Placer {
             if matches!(m.placement, Placement::Placed { .. }) {
                 self.rebuild()?;
             }
+        }
+        Ok(())
+    }
+
+    /// Whether `frame` for robot `i` keeps it apart from robot 0 and every
+    /// placed robot at every exchange (`FramedTeam`'s check, in the same
+    /// order: `paths_apart` against each known robot in turn).
+    fn apart_from_known(&self, i: usize, frame: Pose) -> Result<(), Refusal> {
+        let Some(me) = self.seats.get(i) else {
+            return Ok(());
+        };
+        if self.body_radius <= 0.0 {
+            return Ok(());
+        }
+        for (j, other) in self.seats.iter().enumerate() {
+            let known = match other.placement {
+                Placement::Reference => Pose::new(0.0, 0.0, 0.0),
+                Placement::Placed { estimate, .. } => estimate.frame,
+                Placement::Apart(_) | Placement::Candidate { .. } => continue,
+            };
+            if j == i {
+                continue;
+            }
+            paths_apart(frame, &me.path, known, &other.path, self.body_radius)?;
         }
         Ok(())
     }

@@ -1,6 +1,7 @@
 //! The unknown-frames mode's processes over any [`Transport`]: robots
-//! ([`FramedRobot`]s) send their shape, then at every exchange their
-//! changes as wire packets and a mark; the leader ([`Placer`]) takes them
+//! ([`FramedRobot`]s) send their shape and position, then at every
+//! exchange their changes as wire packets, their position (in their own
+//! frames) and a mark; the leader ([`Placer`]) takes them
 //! in rounds, places the robots and fuses the placed ones. Zenoh's links
 //! are reliable and ordered per robot, so no acks are needed here (the
 //! fixed mode shows the ack bookkeeping).
@@ -34,6 +35,8 @@ fn placement_json(p: &Placement) -> serde_json::Value {
         serde_json::json!({
             "x": e.frame.x, "y": e.frame.y, "theta": e.frame.theta,
             "score": e.score, "runner_up": e.runner_up, "agreement": e.agreement,
+            "shared_free": e.shared_free,
+            "bits": [e.frame.x.to_bits(), e.frame.y.to_bits(), e.frame.theta.to_bits()],
         })
     };
     match p {
@@ -60,7 +63,7 @@ pub fn lead<T: Transport>(
 ) -> Result<Outcome, Box<dyn Error>> {
     let c = config(plan, false, align_period);
     let align_cycles = ((align_period * 5.0).round() as u64).max(1);
-    let mut placer = Placer::new(plan.robots, c.align, align_cycles);
+    let mut placer = Placer::new(plan.robots, &c, align_cycles);
     let served = serve(plan.robots, link, timeout, |from, body| {
         placer.take(usize::from(from.robot), body)?;
         Ok(None)
@@ -79,6 +82,8 @@ pub fn lead<T: Transport>(
                 "placement": placement_json(&s.placement),
                 "attempts": s.attempts,
                 "align_s": s.align_time.as_secs_f64(),
+                // As f32 bits: exact through the report's text.
+                "path": s.path.iter().map(|&(x, y)| [x.to_bits(), y.to_bits()]).collect::<Vec<_>>(),
             })
         })
         .collect();
@@ -149,11 +154,13 @@ pub fn map<T: Transport>(
         let mut m = vec![SHAPE];
         m.extend_from_slice(&r.shape.encode());
         l.send(Kind::Update, &m)?;
+        l.send(Kind::Update, &r.position())?;
     }
     let period = Duration::from_secs_f64(0.2 / speedup);
     let mut late_max = Duration::ZERO;
     let send_all = |r: &mut FramedRobot, l: &mut RobotLink<T>, cycle: u64, last: bool| {
         r.exchange(|p| l.send(Kind::Update, p))?;
+        l.send(Kind::Update, &r.position())?;
         l.send(Kind::Update, &mark(cycle, last))?;
         l.pump();
         Ok::<_, Box<dyn Error>>(())

@@ -112,6 +112,31 @@ pub fn run(setup: &Setup) -> Result<String, Box<dyn Error>> {
             )
             .into());
         }
+        if !same_path(&s["path"], &m.path) {
+            return Err(format!(
+                "robot {}: the leader's path over Zenoh ({} positions, first {}) is not the in-process one ({} positions, first {:?})",
+                i + 1,
+                s["path"].as_array().map_or(0, Vec::len),
+                s["path"][0],
+                m.path.len(),
+                m.path.first()
+            )
+            .into());
+        }
+        if let Placement::Placed { estimate, .. } | Placement::Candidate { estimate, .. } =
+            &m.placement
+        {
+            let e = &s["placement"]["estimate"];
+            let f = estimate.frame;
+            let bits = [f.x, f.y, f.theta].map(|v| Some(u64::from(v.to_bits())));
+            if [0, 1, 2].map(|k| e["bits"][k].as_u64()) != bits {
+                return Err(format!(
+                    "robot {}: estimated frame {e} over Zenoh, {f:?} in process",
+                    i + 1
+                )
+                .into());
+            }
+        }
         let own = map_hash(&cells_of(&team.robot_map(i)?)).to_string();
         if r["map_hash"].as_str() != Some(own.as_str()) {
             return Err(format!("robot {}'s map differs from the in-process one", i + 1).into());
@@ -226,7 +251,7 @@ pub fn run(setup: &Setup) -> Result<String, Box<dyn Error>> {
     let up: f64 = got.robots.iter().map(|r| f(&r["tcp"]["sent"])).sum();
     let n = plan.robots as f64;
     s.push_str(&format!(
-        "\nmax |Δ| Zenoh vs in process: {max_diff} (bit for bit, asserted; placements and attempts asserted equal); {} wire packets, {:.0} wire B/robot/s, {:.0} TCP robot→leader B/robot/s; {} processes, {:.1} s wall\n",
+        "\nmax |Δ| Zenoh vs in process: {max_diff} (bit for bit, asserted; placements, their times and frames, attempts, robot maps and the leader's copies of the robots' paths asserted equal); {} wire packets, {:.0} wire B/robot/s, {:.0} TCP robot→leader B/robot/s; {} processes, {:.1} s wall\n",
         got.leader["packets"],
         wire / n / plan.seconds(),
         up / n / plan.seconds(),
@@ -234,6 +259,17 @@ pub fn run(setup: &Setup) -> Result<String, Box<dyn Error>> {
         got.wall
     ));
     Ok(s)
+}
+
+/// Whether a leader's reported path (f32 bits) is `path`, bit for bit.
+pub fn same_path(got: &Value, path: &[(f32, f32)]) -> bool {
+    got.as_array().is_some_and(|g| {
+        g.len() == path.len()
+            && g.iter().zip(path).all(|(p, &(x, y))| {
+                p[0].as_u64() == Some(u64::from(x.to_bits()))
+                    && p[1].as_u64() == Some(u64::from(y.to_bits()))
+            })
+    })
 }
 
 fn read_map(path: &Path, cells: usize) -> Result<Vec<f32>, Box<dyn Error>> {
