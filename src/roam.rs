@@ -378,6 +378,41 @@ impl<C: Cell, const W: usize, const H: usize, const OUT: usize, const R: usize>
 
     fn state_of(&self, x: i32, y: i32) -> u8 {
         let (r, c) = Self::slot(x, y);
+        self.state_at(r, c)
+    }
+
+    /// The stored cell at a global cell of the window.
+    fn code(&self, x: i32, y: i32) -> Option<C> {
+        let (r, c) = Self::slot(x, y);
+        self.code_at(r, c)
+    }
+
+    /// The window's global cells, row-major from the lower-left one.
+    fn cells(&self) -> impl Iterator<Item = (i32, i32)> + use<C, W, H, OUT, R> {
+        self.cells_slots().map(|(x, y, _, _)| (x, y))
+    }
+
+    /// The window's global cells as [`RobotEnd::cells`] with their ring
+    /// slots `(row, column)`: one remainder per row and one compare per
+    /// cell instead of two remainders per cell (a division each on cores
+    /// without a divider, such as the Cortex-M0).
+    fn cells_slots(&self) -> impl Iterator<Item = (i32, i32, usize, usize)> + use<C, W, H, OUT, R> {
+        let (x0, y0) = self.corner();
+        let (_, c0) = Self::slot(x0, y0);
+        // W, H <= 2^16: the offsets fit i32.
+        (0..H as i32).flat_map(move |dy| {
+            let (r, _) = Self::slot(x0, y0 + dy);
+            (0..W).map(move |dx| {
+                // c0 < W and dx < W: the sum is below 2W, one wrap at most.
+                let c = c0 + dx;
+                let c = if c >= W { c - W } else { c };
+                (x0 + dx as i32, y0 + dy, r, c)
+            })
+        })
+    }
+
+    /// [`RobotEnd::state_of`] at a ring slot.
+    fn state_at(&self, r: usize, c: usize) -> u8 {
         self.state
             .get(r)
             .and_then(|s| s.get(c))
@@ -385,26 +420,16 @@ impl<C: Cell, const W: usize, const H: usize, const OUT: usize, const R: usize>
             .unwrap_or(BLOCKED)
     }
 
-    /// The stored cell at a global cell of the window.
-    fn code(&self, x: i32, y: i32) -> Option<C> {
-        let (r, c) = Self::slot(x, y);
+    /// [`RobotEnd::code`] at a ring slot.
+    fn code_at(&self, r: usize, c: usize) -> Option<C> {
         let i = r.checked_mul(W)?.checked_add(c)?;
         self.grid.view().cells().get(i).copied()
     }
 
-    /// Whether the leader holds a different value than the window for a
-    /// window cell (its live value must be sent).
-    fn pending(&self, x: i32, y: i32) -> bool {
-        let (r, c) = Self::slot(x, y);
+    /// [`RobotEnd::pending`] at a ring slot.
+    fn pending_at(&self, r: usize, c: usize) -> bool {
         let sent = self.sent.get(r).and_then(|s| s.get(c)).copied();
-        self.state_of(x, y) & FORCE != 0 || self.code(x, y) != sent
-    }
-
-    /// The window's global cells, row-major from the lower-left one.
-    fn cells(&self) -> impl Iterator<Item = (i32, i32)> + use<C, W, H, OUT, R> {
-        let (x0, y0) = self.corner();
-        // W, H <= 2^16: the offsets fit i32.
-        (0..H as i32).flat_map(move |dy| (0..W as i32).map(move |dx| (x0 + dx, y0 + dy)))
+        self.state_at(r, c) & FORCE != 0 || self.code_at(r, c) != sent
     }
 
     /// The robot's value of a global cell, if it is in the window.
@@ -518,11 +543,10 @@ impl<C: Cell, const W: usize, const H: usize, const OUT: usize, const R: usize>
         self.grid.move_window(corner.0, corner.1, |_, _, _| {})?;
         self.stats.leaves += needed as u64;
         let entering = if clean { PAGEABLE } else { BLOCKED };
-        for (x, y) in self.cells() {
+        for (x, y, r, c) in self.cells_slots() {
             if inside((x, y), old) {
                 continue;
             }
-            let (r, c) = Self::slot(x, y);
             if let Some(s) = self.sent.get_mut(r).and_then(|s| s.get_mut(c)) {
                 *s = C::UNKNOWN;
             }
@@ -548,7 +572,7 @@ impl<C: Cell, const W: usize, const H: usize, const OUT: usize, const R: usize>
                 .as_flattened()
                 .iter()
                 .all(|&s| s & STATE != PAGEABLE)
-            && !self.cells().any(|(x, y)| self.pending(x, y))
+            && !self.cells_slots().any(|(_, _, r, c)| self.pending_at(r, c))
     }
 
     /// Whether an update is in flight (sent, not yet acknowledged).
@@ -625,17 +649,17 @@ impl<C: Cell, const W: usize, const H: usize, const OUT: usize, const R: usize>
         let taken = f.records.len();
         f.leaves = taken > 0;
         if taken == self.outbox.len() {
-            for (x, y) in self.cells() {
+            for (x, y, r, c) in self.cells_slots() {
                 if f.records.len() >= max {
                     break;
                 }
-                if !self.pending(x, y) {
+                if !self.pending_at(r, c) {
                     continue;
                 }
-                let Some(code) = self.code(x, y) else {
+                let Some(code) = self.code_at(r, c) else {
                     continue;
                 };
-                let tag = if self.state_of(x, y) & STATE == WHOLE {
+                let tag = if self.state_at(r, c) & STATE == WHOLE {
                     LIVE_WHOLE
                 } else {
                     LIVE_FRESH
@@ -709,7 +733,10 @@ impl<C: Cell, const W: usize, const H: usize, const OUT: usize, const R: usize>
     /// `max_want_cells` and 255 × 255.
     fn pageable_rect(&self) -> Option<((i32, i32), u8, u8)> {
         let pageable = |x: i32, y: i32| self.state_of(x, y) & STATE == PAGEABLE;
-        let first = self.cells().find(|&(x, y)| pageable(x, y))?;
+        let (fx, fy, _, _) = self
+            .cells_slots()
+            .find(|&(_, _, r, c)| self.state_at(r, c) & STATE == PAGEABLE)?;
+        let first = (fx, fy);
         let corner = self.corner();
         // In the window: the offsets are below W and H.
         let (x0, y0) = ((first.0 - corner.0) as usize, (first.1 - corner.1) as usize);
