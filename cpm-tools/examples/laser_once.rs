@@ -19,9 +19,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Parser;
-use cpm::{
-    CellSlot, Clamp, FieldOfView, NoEcho, OnePassScratch, PatternSlice, PatternSpec, ScanFusion,
-};
+use cpm::{CellSlot, Clamp, FieldOfView, OnePassScratch, PatternSlice, PatternSpec, ScanFusion};
 use cpm_tools::HeapGrid;
 use cpm_tools::eval::{self, Fit, Reference};
 use cpm_tools::mapio::Occupancy;
@@ -42,32 +40,6 @@ struct Args {
     /// cell size for each fusion, and cross-validate setting and fusion.
     #[arg(long)]
     search: Option<f32>,
-}
-
-/// `examples/realdata.rs`'s grid: 2 × 5 × 3 × 2 × 2 = 120 settings.
-fn grid(cell: f32, range: f32) -> Vec<Settings> {
-    let mut out = Vec::new();
-    for no_return in [NoEcho::Ignore, NoEcho::FreeUpTo(5.0)] {
-        for free_floor in [0.40, 0.43, 0.45, 0.47, 0.48] {
-            for occupied_floor in [0.2, 0.3, 0.36] {
-                for clamp in [Clamp::PAPER, Clamp::new(0.01, 0.99).unwrap_or(Clamp::PAPER)] {
-                    for oversample in [1, 2] {
-                        out.push(Settings {
-                            cell_size: cell,
-                            max_range: range,
-                            no_return,
-                            free_floor,
-                            occupied_floor,
-                            certainty_floor: None,
-                            clamp,
-                            oversample,
-                        });
-                    }
-                }
-            }
-        }
-    }
-    out
 }
 
 fn describe(s: &Settings) -> String {
@@ -318,7 +290,7 @@ fn main() {
 /// The grid for each fusion on each log; cross-validation of the setting
 /// for each fusion, and of the fusion with its setting.
 fn search(args: &Args, cell: f32) {
-    let settings = grid(cell, args.range);
+    let settings = replay::search_grid(cell, args.range);
     // table[log][fusion][setting]
     let mut table = vec![vec![Vec::new(); 2]; 2];
     for (li, name) in LOGS.iter().enumerate() {

@@ -67,32 +67,6 @@ struct Args {
 
 const LOGS: [&str; 2] = ["aces", "csail"];
 
-/// The grid of the search: 2 × 5 × 3 × 2 × 2 = 120 settings.
-fn grid(cell: f32, range: f32) -> Vec<Settings> {
-    let mut out = Vec::new();
-    for no_return in [NoEcho::Ignore, NoEcho::FreeUpTo(5.0)] {
-        for free_floor in [0.40, 0.43, 0.45, 0.47, 0.48] {
-            for occupied_floor in [0.2, 0.3, 0.36] {
-                for clamp in [Clamp::PAPER, Clamp::new(0.01, 0.99).unwrap_or(Clamp::PAPER)] {
-                    for oversample in [1, 2] {
-                        out.push(Settings {
-                            cell_size: cell,
-                            max_range: range,
-                            no_return,
-                            free_floor,
-                            occupied_floor,
-                            certainty_floor: None,
-                            clamp,
-                            oversample,
-                        });
-                    }
-                }
-            }
-        }
-    }
-    out
-}
-
 /// The setting recommended before this search, chosen on occupied F1 alone.
 const OCCUPIED_ONLY: Settings = Settings {
     cell_size: 0.1,
@@ -515,7 +489,7 @@ fn main() {
     // The baseline and the grid at the search's cell size.
     let mut base: Vec<Scores> = Vec::new();
     let mut rows: Vec<Vec<(Settings, Scores)>> = Vec::new();
-    let settings = grid(cell, range);
+    let settings = replay::search_grid(cell, range);
     let search_started = Instant::now();
     for log in &logs {
         let r = replay(&log.path, at(&OCCUPIED_ONLY, cell, range), true);

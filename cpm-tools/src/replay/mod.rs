@@ -121,7 +121,7 @@ mod walls;
 mod window;
 
 pub use report::{ReplayError, Report, SkipReason, Skipped};
-pub use settings::Settings;
+pub use settings::{Settings, search_grid};
 pub use sweeps::{LogKind, Sweep, Sweeps, detect};
 use walls::EverOccupied;
 pub use walls::WallsKept;

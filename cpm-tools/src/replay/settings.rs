@@ -119,3 +119,32 @@ impl Default for Settings {
         Settings::recommended_laser()
     }
 }
+
+/// The grid of laser settings the real-log search (`examples/realdata.rs`)
+/// cross-validates over: no-return rule × free floor × occupied floor ×
+/// clamp × oversampling, 2 × 5 × 3 × 2 × 2 = 120 settings at `cell` metres
+/// and `range` metres of range.
+pub fn search_grid(cell: f32, range: f32) -> Vec<Settings> {
+    let mut out = Vec::new();
+    for no_return in [NoEcho::Ignore, NoEcho::FreeUpTo(5.0)] {
+        for free_floor in [0.40, 0.43, 0.45, 0.47, 0.48] {
+            for occupied_floor in [0.2, 0.3, 0.36] {
+                for clamp in [Clamp::PAPER, Clamp::new(0.01, 0.99).unwrap_or(Clamp::PAPER)] {
+                    for oversample in [1, 2] {
+                        out.push(Settings {
+                            cell_size: cell,
+                            max_range: range,
+                            no_return,
+                            free_floor,
+                            occupied_floor,
+                            certainty_floor: None,
+                            clamp,
+                            oversample,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
