@@ -5,7 +5,8 @@
 //! the ground truth, and against the `f32` team map of the same run: the
 //! share of its free cells (`p <= 0.3`) and occupied cells (`p >= 0.7`) the
 //! compact map classifies the same, and the Brier distance (mean squared
-//! difference of the probabilities) over the cells either map observed.
+//! difference of the probabilities) over the cells either map observed
+//! (`cpm_tools::compare::agreement`).
 //!
 //! ```text
 //! cargo run --release --example cells
@@ -13,6 +14,7 @@
 
 use cpm::quality::{Quality, Thresholds, assess};
 use cpm::{Cell, P8, P16};
+use cpm_tools::compare::agreement;
 use cpm_tools::sim::scenario::{Config, Simulation};
 use cpm_tools::sim::world::World;
 
@@ -29,31 +31,6 @@ fn team<C: Cell>(config: &Config) -> Result<Row, Box<dyn std::error::Error>> {
         w * h * C::BYTES,
         map.iter().map(|(_, _, p)| p).collect(),
     ))
-}
-
-/// Free kept, occupied kept, Brier distance of `map` against `f`.
-fn against_f32(f: &[f32], map: &[f32]) -> (f64, f64, f64) {
-    let (mut free, mut free_kept, mut occ, mut occ_kept) = (0usize, 0usize, 0usize, 0usize);
-    let (mut seen, mut sq) = (0usize, 0f64);
-    for (&a, &b) in f.iter().zip(map) {
-        if a <= 0.3 {
-            free += 1;
-            free_kept += usize::from(b <= 0.3);
-        } else if a >= 0.7 {
-            occ += 1;
-            occ_kept += usize::from(b >= 0.7);
-        }
-        if a != 0.5 || b != 0.5 {
-            seen += 1;
-            sq += (f64::from(a) - f64::from(b)).powi(2);
-        }
-    }
-    let share = |k: usize, n: usize| if n == 0 { 1.0 } else { k as f64 / n as f64 };
-    (
-        share(free_kept, free),
-        share(occ_kept, occ),
-        if seen == 0 { 0.0 } else { sq / seen as f64 },
-    )
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -76,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let num = |x: Option<f32>, d: usize| x.map_or("–".to_string(), |v| format!("{v:.d$}"));
         let f32_map = rows[0].1.2.clone();
         for (name, (q, bytes, map)) in rows {
-            let (free, occ, brier) = against_f32(&f32_map, &map);
+            let a = agreement(&f32_map, &map, Thresholds::DEFAULT);
             println!(
                 "| {model} | {name} | {bytes} | {} | {} | {} | {} | {} | {} | {:.4} | {:.4} | {:.2e} |",
                 pct(q.coverage()),
@@ -85,9 +62,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 pct(q.recall()),
                 num(q.brier(), 4),
                 num(q.log_loss(), 3),
-                free,
-                occ,
-                brier,
+                a.free_kept,
+                a.occupied_kept,
+                a.brier,
             );
         }
     }

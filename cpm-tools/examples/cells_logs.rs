@@ -5,7 +5,8 @@
 //! map of the same log: the share of the `f32` map's free cells
 //! (`p <= 0.3`) and occupied cells (`p >= 0.7`) that the compact map
 //! classifies the same, and the Brier distance (mean squared difference of
-//! the probabilities) over the cells either map observed (`p != 0.5`).
+//! the probabilities) over the cells either map observed (`p != 0.5`;
+//! `cpm_tools::compare::agreement`).
 //!
 //! ```text
 //! cargo run --release -p cpm-tools --example cells_logs
@@ -13,7 +14,9 @@
 
 use std::path::{Path, PathBuf};
 
+use cpm::quality::Thresholds;
 use cpm::{Cell, P8, P16};
+use cpm_tools::compare::agreement;
 use cpm_tools::eval::{self, Fit, Reference};
 use cpm_tools::replay::{self, Options, Settings};
 
@@ -32,32 +35,6 @@ fn replay_as<C: Cell>(log: &Path, settings: Settings, baseline: bool) -> replay:
     }
 }
 
-/// Agreement of `map` with the `f32` map `f` (same geometry): free kept,
-/// occupied kept, Brier distance.
-fn against_f32(f: &[f32], map: &[f32]) -> (f64, f64, f64) {
-    let (mut free, mut free_kept, mut occ, mut occ_kept) = (0usize, 0usize, 0usize, 0usize);
-    let (mut seen, mut sq) = (0usize, 0f64);
-    for (&a, &b) in f.iter().zip(map) {
-        if a <= 0.3 {
-            free += 1;
-            free_kept += usize::from(b <= 0.3);
-        } else if a >= 0.7 {
-            occ += 1;
-            occ_kept += usize::from(b >= 0.7);
-        }
-        if a != 0.5 || b != 0.5 {
-            seen += 1;
-            sq += (f64::from(a) - f64::from(b)).powi(2);
-        }
-    }
-    let share = |k: usize, n: usize| if n == 0 { 1.0 } else { k as f64 / n as f64 };
-    (
-        share(free_kept, free),
-        share(occ_kept, occ),
-        if seen == 0 { 0.0 } else { sq / seen as f64 },
-    )
-}
-
 fn row<C: Cell>(
     name: &str,
     log: &Path,
@@ -73,7 +50,7 @@ fn row<C: Cell>(
     if C::BYTES == 4 {
         *f32_map = probs.clone();
     }
-    let (free, occ, brier) = against_f32(f32_map, &probs);
+    let a = agreement(f32_map, &probs, Thresholds::DEFAULT);
     println!(
         "| {} | {} cm | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.4} | {:.4} | {:.2e} | {} |",
         name,
@@ -87,9 +64,9 @@ fn row<C: Cell>(
         s.precision,
         s.recall,
         r.walls.share(),
-        free,
-        occ,
-        brier,
+        a.free_kept,
+        a.occupied_kept,
+        a.brier,
         r.map.width() * r.map.height() * C::BYTES,
     );
 }

@@ -22,6 +22,8 @@
 //! - [`baseline`] and [`eval`]: a ray-casting log-odds mapper to compare
 //!   against, and the occupied-cell F1 score of a map against a published
 //!   picture;
+//! - [`compare`]: one map against another cell for cell (what a compact
+//!   map keeps of an `f32` one);
 //! - [`align`]: the rigid transform between two robots' maps in unknown
 //!   frames (branch-and-bound correlative matching), or a typed refusal;
 //! - [`sim`]: a simulator of the paper's experiment (worlds, sonar, robots,
@@ -46,6 +48,7 @@ pub mod align;
 pub mod baseline;
 pub mod bounds;
 pub mod carmen;
+pub mod compare;
 pub mod eval;
 mod heap;
 pub mod jumps;
