@@ -70,15 +70,33 @@
 //! F1 after [`fit_rotated`] says the placement was not found, not that the
 //! map is bad.
 //!
-//! # Free space ([`free_agreement`])
+//! # Free space ([`free_agreement`], [`free_space`])
 //!
-//! At a placement, the map's free cells (`p` below `map_server`'s 0.196)
-//! are projected to pixels like the occupied ones: precision is the share
-//! of those pixels that the picture calls free, recall the share of the
-//! picture's free pixels that hold a free map cell (exact pixels: free space
-//! is an area, not a line). A pixel that straddles a wall holds free map
-//! cells and a dark picture pixel, so precision stays below 1 on a perfect
-//! map.
+//! Both free-space scores start from one tally: at a placement, each map
+//! cell belongs to the picture pixel its centre falls in (turned by the
+//! fit's rotation, as for the occupied score), and each pixel counts its
+//! cells, its free cells (`p` below `map_server`'s 0.196) and whether any
+//! is occupied (exact pixels, no tolerance: free space is an area, not a
+//! line). They differ in what makes a pixel the map's free pixel and in
+//! what they report:
+//!
+//! - [`free_agreement`] (the `cpm-replay --reference` score) takes every
+//!   pixel that holds *any* free cell, also one outside the picture or one
+//!   that holds occupied cells too: precision is the share of those pixels
+//!   that the picture calls free, recall the share of the picture's free
+//!   pixels among them, and F1. A pixel that straddles a wall holds free
+//!   map cells and a dark picture pixel, so precision stays below 1 on a
+//!   perfect map.
+//! - [`free_space`] (the score of `docs/REALDATA.md`) asks what a planner
+//!   reading the map would be told: a pixel is *called free* when none of
+//!   its cells is occupied and at least half of them are free. It reports
+//!   the share of the picture's free pixels called free (a recall under
+//!   the stricter rule) and the share of its occupied pixels called free
+//!   (walls a planner would drive into), not a precision.
+//!
+//! So a pixel with one free and one occupied cell counts for
+//! [`free_agreement`] and not for [`free_space`]; [`free_space`]'s share
+//! of free pixels called free is at most [`free_agreement`]'s recall.
 
 use std::fmt;
 use std::path::Path;
@@ -169,6 +187,7 @@ impl Reference {
                 });
             }
         }
+        class.resize(width * height, Class::Unknown);
         Ok(Reference {
             width,
             height,
@@ -176,9 +195,11 @@ impl Reference {
         })
     }
 
-    /// A picture from classes, top row first (`class.len()` must be
-    /// `width · height`; missing pixels read as unknown).
-    pub fn from_classes(width: usize, height: usize, class: Vec<Class>) -> Self {
+    /// A picture from classes, top row first (`class.len()` should be
+    /// `width · height`: missing pixels read as unknown, extra ones are
+    /// dropped).
+    pub fn from_classes(width: usize, height: usize, mut class: Vec<Class>) -> Self {
+        class.resize(width.saturating_mul(height), Class::Unknown);
         Reference {
             width,
             height,
@@ -252,7 +273,7 @@ pub struct FreeScore {
     pub recall: f64,
     /// Their harmonic mean.
     pub f1: f64,
-    /// Free map pixels.
+    /// Pixels holding a free map cell (also outside the picture).
     pub map_pixels: usize,
     /// Free picture pixels.
     pub reference_pixels: usize,
@@ -464,25 +485,89 @@ pub fn score<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit) -
     score_pixels(&Target::new(reference), &project(&occupied, fit))
 }
 
-/// The agreement of `map`'s free space with `reference`'s at `fit` (see
-/// the module docs).
+/// What a map holds in each pixel of the picture at a placement: the part
+/// [`free_agreement`] and [`free_space`] share.
+#[derive(Debug, Clone, Copy, Default)]
+struct PixelCells {
+    /// Map cells whose centres fall in the pixel.
+    cells: u32,
+    /// Of those, the free ones (`p` below `map_server`'s 0.196).
+    free: u32,
+    /// Whether any of them is occupied (`p` above 0.65).
+    occupied: bool,
+}
+
+/// The map's cells tallied per picture pixel at `fit` (a cell belongs to
+/// the pixel its centre falls in, turned by the fit's rotation as
+/// [`score`] turns it), and the number of pixels outside the picture that
+/// hold a free cell. One pass over the map's cells; one [`PixelCells`]
+/// (12 bytes) per picture pixel.
+fn tally<M: Occupancy + ?Sized>(
+    reference: &Reference,
+    map: &M,
+    fit: &Fit,
+) -> (Vec<PixelCells>, usize) {
+    let (w, h) = (reference.width, reference.height);
+    let mut pixels = vec![PixelCells::default(); w * h];
+    let mut free_outside: Vec<(i64, i64)> = Vec::new();
+    let g = map.geometry();
+    let cs = f64::from(g.cell_size());
+    let (sin, cos) = fit.rotation.sin_cos();
+    for iy in 0..map.height() {
+        let y = f64::from(g.origin_y()) + (iy as f64 + 0.5) * cs;
+        for ix in 0..map.width() {
+            let x = f64::from(g.origin_x()) + (ix as f64 + 0.5) * cs;
+            // As `project`: no rotation is no arithmetic.
+            let (x, y) = if fit.rotation == 0.0 {
+                (x, y)
+            } else {
+                (cos * x - sin * y, sin * x + cos * y)
+            };
+            let u = ((x - fit.offset_x) / fit.scale).floor() as i64;
+            let v = ((fit.offset_y - y) / fit.scale).floor() as i64;
+            let class = map
+                .probability(ix, iy)
+                .map_or(Class::Unknown, Class::of_probability);
+            let inside = match (usize::try_from(u), usize::try_from(v)) {
+                (Ok(u), Ok(v)) if u < w && v < h => pixels.get_mut(v * w + u),
+                _ => None,
+            };
+            match inside {
+                Some(px) => {
+                    px.cells += 1;
+                    px.free += u32::from(class == Class::Free);
+                    px.occupied |= class == Class::Occupied;
+                }
+                None if class == Class::Free => free_outside.push((u, v)),
+                None => {}
+            }
+        }
+    }
+    free_outside.sort_unstable();
+    free_outside.dedup();
+    (pixels, free_outside.len())
+}
+
+/// The agreement of `map`'s free space with `reference`'s at `fit`:
+/// precision and recall of the pixels that hold *any* free map cell (see
+/// the module docs; [`free_space`] asks more of a pixel). Cost: one pass
+/// over the map's cells and one over the picture's pixels.
 pub fn free_agreement<M: Occupancy + ?Sized>(
     reference: &Reference,
     map: &M,
     fit: &Fit,
 ) -> FreeScore {
-    let ours = project(&cells(map, |c| c == Class::Free), fit);
-    let hits = ours
-        .iter()
-        .filter(|&&(u, v)| reference.class(u, v) == Class::Free)
-        .count();
-    let theirs: Vec<(i64, i64)> = reference.pixels(|c| c == Class::Free).collect();
-    let covered = theirs
-        .iter()
-        .filter(|p| ours.binary_search(p).is_ok())
-        .count();
+    let (pixels, free_outside) = tally(reference, map, fit);
+    let (mut ours, mut theirs, mut both) = (free_outside, 0usize, 0usize);
+    for (px, &class) in pixels.iter().zip(&reference.class) {
+        let map_free = px.free > 0;
+        let picture_free = class == Class::Free;
+        ours += usize::from(map_free);
+        theirs += usize::from(picture_free);
+        both += usize::from(map_free && picture_free);
+    }
     let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
-    let (precision, recall) = (ratio(hits, ours.len()), ratio(covered, theirs.len()));
+    let (precision, recall) = (ratio(both, ours), ratio(both, theirs));
     FreeScore {
         precision,
         recall,
@@ -491,8 +576,8 @@ pub fn free_agreement<M: Occupancy + ?Sized>(
         } else {
             0.0
         },
-        map_pixels: ours.len(),
-        reference_pixels: theirs.len(),
+        map_pixels: ours,
+        reference_pixels: theirs,
     }
 }
 
@@ -500,9 +585,11 @@ pub fn free_agreement<M: Occupancy + ?Sized>(
 /// reading the map at `map_server`'s thresholds would be told.
 ///
 /// A picture pixel is *called occupied* if any map cell whose centre lies in
-/// it is occupied (`p` above 0.65), else *called free* if at least half of
-/// those cells are free (`p` below 0.196), else unknown. Cost: one pass over
-/// the map's cells and one over the picture's pixels.
+/// it (at the fit's rotation too) is occupied (`p` above 0.65), else *called
+/// free* if at least half of those cells are free (`p` below 0.196), else
+/// unknown ([`free_agreement`] counts a pixel with any free cell: see the
+/// module docs). Cost: one pass over the map's cells and one over the
+/// picture's pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FreeSpace {
     /// Share of the picture's free pixels the map calls free.
@@ -518,45 +605,11 @@ pub struct FreeSpace {
 
 /// The [`FreeSpace`] score of `map` against `reference` placed by `fit`.
 pub fn free_space<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit) -> FreeSpace {
-    let (w, h) = (reference.width, reference.height);
-    // Per pixel: cells, free cells, any occupied.
-    let mut cells = vec![0u32; w * h];
-    let mut free = vec![0u32; w * h];
-    let mut occupied = vec![false; w * h];
-    let g = map.geometry();
-    let cs = f64::from(g.cell_size());
-    for iy in 0..map.height() {
-        let y = f64::from(g.origin_y()) + (iy as f64 + 0.5) * cs;
-        let v = ((fit.offset_y - y) / fit.scale).floor();
-        if !(v >= 0.0 && v < h as f64) {
-            continue;
-        }
-        for ix in 0..map.width() {
-            let x = f64::from(g.origin_x()) + (ix as f64 + 0.5) * cs;
-            let u = ((x - fit.offset_x) / fit.scale).floor();
-            if !(u >= 0.0 && u < w as f64) {
-                continue;
-            }
-            let k = v as usize * w + u as usize;
-            let class = map
-                .probability(ix, iy)
-                .map_or(Class::Unknown, Class::of_probability);
-            if let (Some(c), Some(f), Some(o)) =
-                (cells.get_mut(k), free.get_mut(k), occupied.get_mut(k))
-            {
-                *c += 1;
-                *f += u32::from(class == Class::Free);
-                *o |= class == Class::Occupied;
-            }
-        }
-    }
+    let (pixels, _) = tally(reference, map, fit);
     let mut out = FreeSpace::default();
     let (mut ff, mut of) = (0usize, 0usize);
-    for (k, &class) in reference.class.iter().enumerate() {
-        let called_free = matches!(
-            (cells.get(k), free.get(k), occupied.get(k)),
-            (Some(&c), Some(&f), Some(&false)) if c > 0 && 2 * f >= c
-        );
+    for (px, &class) in pixels.iter().zip(&reference.class) {
+        let called_free = !px.occupied && px.cells > 0 && 2 * px.free >= px.cells;
         match class {
             Class::Free => {
                 out.reference_free += 1;
@@ -1008,5 +1061,49 @@ mod tests {
             ..found
         };
         assert!(free_agreement(&reference, &map, &unturned).f1 < free.f1);
+        // free_space turns the map by the fit's rotation too.
+        let fs = free_space(&reference, &map, &found);
+        assert!(fs.free_called_free > 0.9, "{fs:?}");
+        assert!(fs.free_called_free <= free.recall, "{fs:?} {free:?}");
+        let off = free_space(&reference, &map, &unturned);
+        assert!(
+            off.free_called_free < fs.free_called_free - 0.1,
+            "{off:?} vs {fs:?}"
+        );
+    }
+
+    /// The two free-space scores on a picture of three pixels (free, free,
+    /// occupied) of 1 m, the map at 0.5 m (2 × 2 cells a pixel) and one
+    /// column of cells beyond the picture: they differ exactly where the
+    /// module docs say.
+    #[test]
+    fn free_scores_by_hand() {
+        let reference =
+            Reference::from_classes(3, 1, vec![Class::Free, Class::Free, Class::Occupied]);
+        let g = Geometry::new(0.5, 0.0, 0.0).unwrap();
+        // Columns 0-1: pixel 0, 2-3: pixel 1, 4-5: pixel 2, 6: outside.
+        let mut map = ProbabilityMap::filled(7, 2, g, 0.5).unwrap();
+        for iy in 0..2 {
+            map.set(0, iy, 0.05); // pixel 0: 2 free, 2 unknown: called free
+            map.set(2, iy, 0.05); // pixel 1: 2 free, 2 occupied: not called free
+            map.set(3, iy, 0.95);
+            map.set(4, iy, 0.05); // pixel 2 (a wall): 4 free: called free
+            map.set(5, iy, 0.05);
+            map.set(6, iy, 0.05); // outside: one more pixel with free cells
+        }
+        let fit = Fit {
+            scale: 1.0,
+            offset_x: 0.0,
+            offset_y: 1.0,
+            rotation: 0.0,
+        };
+        let a = free_agreement(&reference, &map, &fit);
+        // Pixels with a free cell: 0, 1, 2 and the one outside; 0 and 1 are
+        // free in the picture.
+        assert_eq!((a.map_pixels, a.reference_pixels), (4, 2));
+        assert_eq!((a.precision, a.recall), (0.5, 1.0));
+        let s = free_space(&reference, &map, &fit);
+        assert_eq!((s.reference_free, s.reference_occupied), (2, 1));
+        assert_eq!((s.free_called_free, s.occupied_called_free), (0.5, 1.0));
     }
 }
