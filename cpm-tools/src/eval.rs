@@ -933,10 +933,9 @@ mod tests {
     use crate::mapio::ProbabilityMap;
     use cpm::Geometry;
 
-    /// A square room drawn at 0.3 m/pixel, the map at 0.1 m: the search
-    /// must find the scale and offset and score near 1.
-    #[test]
-    fn finds_a_known_alignment() {
+    /// A 40 × 30 pixel picture of a square room (walls on pixels 5 and
+    /// 34, 5 and 24, a half wall at u = 20), free inside, unknown outside.
+    fn room() -> Reference {
         let (w, h) = (40usize, 30usize);
         let mut class = vec![Class::Unknown; w * h];
         for v in 5..25 {
@@ -945,7 +944,14 @@ mod tests {
                 class[v * w + u] = if wall { Class::Occupied } else { Class::Free };
             }
         }
-        let reference = Reference::from_classes(w, h, class);
+        Reference::from_classes(w, h, class)
+    }
+
+    /// A square room drawn at 0.3 m/pixel, the map at 0.1 m: the search
+    /// must find the scale and offset and score near 1.
+    #[test]
+    fn finds_a_known_alignment() {
+        let reference = room();
         // Picture pixel (u, v) is world x = -2 + 0.3 u, y = 4 - 0.3 v.
         let g = Geometry::new(0.1, -2.0, -5.0).unwrap();
         let mut map = ProbabilityMap::filled(120, 90, g, 0.5).unwrap();
@@ -1012,15 +1018,7 @@ mod tests {
     /// `fit_rotated` finds the turn; free space agrees too.
     #[test]
     fn finds_a_rotated_alignment() {
-        let (w, h) = (40usize, 30usize);
-        let mut class = vec![Class::Unknown; w * h];
-        for v in 5..25 {
-            for u in 5..35 {
-                let wall = u == 5 || u == 34 || v == 5 || v == 24 || (u == 20 && v < 15);
-                class[v * w + u] = if wall { Class::Occupied } else { Class::Free };
-            }
-        }
-        let reference = Reference::from_classes(w, h, class);
+        let reference = room();
         let turn = 30f64.to_radians();
         let g = Geometry::new(0.1, -12.0, -12.0).unwrap();
         let mut map = ProbabilityMap::filled(240, 240, g, 0.5).unwrap();
