@@ -169,6 +169,10 @@ pub(super) fn window<'a, C: Cell + 'a>(
     lattice: Geometry,
     clamp: Clamp,
 ) -> Option<Box<dyn Window<C> + 'a>> {
+    // Out of line: inlined, every size's window would share this
+    // function's stack frame (megabytes), and a size not compiled in
+    // overflowed a 2 MiB test thread in release builds before returning.
+    #[inline(never)]
     fn make<'a, const N: usize, C: Cell + 'a>(
         lattice: Geometry,
         clamp: Clamp,
