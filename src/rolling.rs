@@ -210,13 +210,15 @@ impl<const W: usize, const H: usize, C: Cell> RollingGrid<W, H, C> {
         if g.cell_size() <= 0.0 {
             return Err(Error::CellSizeMismatch);
         }
-        let fx = libm::floorf((x - g.origin_x()) / g.cell_size());
-        let fy = libm::floorf((y - g.origin_y()) / g.cell_size());
-        if !(fx.abs() <= MAX_COORDINATE_CELLS && fy.abs() <= MAX_COORDINATE_CELLS) {
+        let fx = (x - g.origin_x()) / g.cell_size();
+        let fy = (y - g.origin_y()) / g.cell_size();
+        // `floor(f)` within ±MAX_COORDINATE_CELLS exactly when `f` lies in
+        // `[−M, M + 1)` (NaN does not).
+        let m = MAX_COORDINATE_CELLS;
+        if !(fx >= -m && fx < m + 1.0 && fy >= -m && fy < m + 1.0) {
             return Err(Error::CoordinateOutOfRange);
         }
-        // Within ±2^16: exact casts.
-        Ok((fx as i32, fy as i32))
+        Ok((floor_small(fx), floor_small(fy)))
     }
 
     /// Move the window by whole cells so that world point `(x, y)` (the
@@ -324,6 +326,23 @@ impl<const W: usize, const H: usize, C: Cell> RollingGrid<W, H, C> {
         ys: (i32, i32),
         leave: &mut impl FnMut(i32, i32, C),
     ) -> usize {
+        if xs.1 == xs.0 + 1 {
+            // One column (a move by one cell along x, the common step): its
+            // slot once, then one cell per row.
+            let (_, col) = Self::slot(xs.0, 0);
+            let mut n = 0;
+            for gy in ys.0..ys.1 {
+                let (row, _) = Self::slot(0, gy);
+                if let Some(c) = self.cells.get_mut(row).and_then(|r| r.get_mut(col)) {
+                    if *c != C::UNKNOWN {
+                        leave(xs.0, gy, *c);
+                        *c = C::UNKNOWN;
+                    }
+                    n += 1;
+                }
+            }
+            return n;
+        }
         let mut n = 0;
         for gy in ys.0..ys.1 {
             let (row, _) = Self::slot(0, gy);
@@ -438,6 +457,16 @@ impl<const W: usize, const H: usize, C: Cell> RollingGrid<W, H, C> {
     }
 }
 
+/// `floor(f)` for `f` in `[−2^16, 2^16 + 1)`: the truncation, less one
+/// below a negative non-integer (the same integer as `libm::floorf`, in a
+/// few instructions instead of a call).
+#[inline(always)]
+fn floor_small(f: f32) -> i32 {
+    // |f| <= 2^16 + 1: exact casts both ways.
+    let t = f as i32;
+    if (t as f32) > f { t - 1 } else { t }
+}
+
 impl<const W: usize, const H: usize, C: Cell> AsGrid<C> for RollingGrid<W, H, C> {
     fn as_grid(&self) -> GridView<'_, C> {
         self.view()
@@ -447,5 +476,71 @@ impl<const W: usize, const H: usize, C: Cell> AsGrid<C> for RollingGrid<W, H, C>
 impl<const W: usize, const H: usize, C: Cell> AsGridMut<C> for RollingGrid<W, H, C> {
     fn as_grid_mut(&mut self) -> GridViewMut<'_, C> {
         self.view_mut()
+    }
+}
+
+/// `global_cell_of` against `libm::floorf` and the range test it replaced,
+/// over points near cell edges, the limits and every class of value.
+#[cfg(test)]
+#[test]
+fn global_cell_matches_floorf() {
+    let reference = |g: &Geometry, x: f32, y: f32| -> Result<(i32, i32), Error> {
+        if !x.is_finite() || !y.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        let fx = libm::floorf((x - g.origin_x()) / g.cell_size());
+        let fy = libm::floorf((y - g.origin_y()) / g.cell_size());
+        if !(fx.abs() <= MAX_COORDINATE_CELLS && fy.abs() <= MAX_COORDINATE_CELLS) {
+            return Err(Error::CoordinateOutOfRange);
+        }
+        Ok((fx as i32, fy as i32))
+    };
+    let mut s: u32 = 0x1234_5678;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 17;
+        s ^= s << 5;
+        s
+    };
+    let m = MAX_COORDINATE_CELLS;
+    let mut special = [
+        0.0f32,
+        -0.0,
+        1e-30,
+        -1e-30,
+        0.5,
+        -0.5,
+        1.0,
+        -1.0,
+        m,
+        -m,
+        m + 1.0,
+        -m - 1.0,
+        m + 0.5,
+        -m - 0.5,
+        f32::MAX,
+        f32::MIN,
+        f32::INFINITY,
+        f32::NAN,
+    ];
+    for g in [
+        Geometry::new(0.1, 0.0, 0.0).unwrap(),
+        Geometry::new(0.05, -0.3, 0.2).unwrap(),
+        Geometry::new(1.0, 0.0, 0.0).unwrap(),
+    ] {
+        let map: RollingGrid<4, 4> = RollingGrid::new(g);
+        for k in 0..20_000u32 {
+            let pick = |r: u32, special: &[f32]| match r % 4 {
+                0 => special[(r / 4) as usize % special.len()] * g.cell_size(),
+                1 => f32::from_bits(r),
+                2 => ((r >> 2) as i32 % 140_000) as f32 * g.cell_size(),
+                _ => ((r >> 2) as i32 % 140_000) as f32 * 0.013,
+            };
+            let (x, y) = (pick(next(), &special), pick(next(), &special));
+            assert_eq!(map.global_cell_of(x, y), reference(&g, x, y), "{x} {y} {k}");
+            let edge = f32::from_bits(next() % 0x4800_0000);
+            special[0] = edge;
+            special[1] = -edge;
+        }
     }
 }
