@@ -230,15 +230,16 @@ impl Layout {
     /// cell by a floor, then the window's.
     fn cell_of_window(&self, x: f32, y: f32) -> Option<(usize, usize)> {
         let g = &self.geometry;
-        let fx = libm::floorf((x - g.origin_x) / g.cell_size);
-        let fy = libm::floorf((y - g.origin_y) / g.cell_size);
-        // NaN fails the range test; within it the casts are exact.
+        let fx = (x - g.origin_x) / g.cell_size;
+        let fy = (y - g.origin_y) / g.cell_size;
+        // `floor(f)` within ±lim exactly when `f` lies in `[−lim, lim + 1)`;
+        // NaN fails the test.
         let lim = 2.0 * MAX_COORDINATE_CELLS;
-        if !(fx.abs() <= lim && fy.abs() <= lim) {
+        if !(fx >= -lim && fx < lim + 1.0 && fy >= -lim && fy < lim + 1.0) {
             return None;
         }
-        let ix = (fx as i32).checked_sub(self.window.0)?;
-        let iy = (fy as i32).checked_sub(self.window.1)?;
+        let ix = floor_cells(fx).checked_sub(self.window.0)?;
+        let iy = floor_cells(fy).checked_sub(self.window.1)?;
         let (ix, iy) = (usize::try_from(ix).ok()?, usize::try_from(iy).ok()?);
         self.index(ix, iy).map(|_| (ix, iy))
     }
@@ -841,6 +842,83 @@ fn checked_layout<C: Cell>(
 mod tests {
     use super::*;
 
+    /// A window's `cell_of` against the `libm::floorf` form it replaced,
+    /// over points near cell edges and the limits, and every class of value.
+    #[cfg(feature = "rolling")]
+    #[test]
+    fn window_cell_of_matches_floorf() {
+        let reference = |l: &Layout, x: f32, y: f32| -> Option<(usize, usize)> {
+            let g = &l.geometry;
+            let fx = libm::floorf((x - g.origin_x) / g.cell_size);
+            let fy = libm::floorf((y - g.origin_y) / g.cell_size);
+            let lim = 2.0 * MAX_COORDINATE_CELLS;
+            if !(fx.abs() <= lim && fy.abs() <= lim) {
+                return None;
+            }
+            let ix = (fx as i32).checked_sub(l.window.0)?;
+            let iy = (fy as i32).checked_sub(l.window.1)?;
+            let (ix, iy) = (usize::try_from(ix).ok()?, usize::try_from(iy).ok()?);
+            l.index(ix, iy).map(|_| (ix, iy))
+        };
+        let mut s: u32 = 0x2545_f491;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            s
+        };
+        let lim = 2.0 * MAX_COORDINATE_CELLS;
+        let special = [
+            0.0f32,
+            -0.0,
+            1e-30,
+            -1e-30,
+            0.5,
+            -0.5,
+            lim,
+            -lim,
+            lim + 1.0,
+            -lim - 1.0,
+            lim + 0.5,
+            -lim - 0.5,
+            f32::MAX,
+            f32::INFINITY,
+            f32::NAN,
+        ];
+        for (cs, window) in [(0.1, (-5, 7)), (1.0, (131_060, -131_072)), (0.05, (-3, -4))] {
+            let geometry = Geometry::new(cs, -0.3, 0.2).unwrap();
+            let l = Layout {
+                width: 16,
+                height: 12,
+                geometry,
+                clamp: Clamp::PAPER,
+                window,
+                ring: (3, 5),
+            };
+            let mut hits = 0;
+            for _ in 0..20_000 {
+                let mut pick = |axis: i32| {
+                    let r = next();
+                    let cell = match r % 4 {
+                        0 => special[(r / 4) as usize % special.len()],
+                        1 => return f32::from_bits(r),
+                        2 => (axis + (r >> 2) as i32 % 20 - 2) as f32,
+                        _ => {
+                            (axis + (r >> 2) as i32 % 20 - 2) as f32
+                                + ((r >> 8) % 1000) as f32 * 1e-3
+                        }
+                    };
+                    0.2 + cell * cs
+                };
+                let (x, y) = (pick(window.0), pick(window.1));
+                let got = l.cell_of(x, y);
+                assert_eq!(got, reference(&l, x, y), "{x} {y} {window:?}");
+                hits += usize::from(got.is_some());
+            }
+            assert!(hits > 1000, "{hits}");
+        }
+    }
+
     fn geo() -> Geometry {
         Geometry::new(0.1, -1.0, 2.0).unwrap()
     }
@@ -965,4 +1043,14 @@ mod tests {
             Err(Error::InvalidDimensions)
         );
     }
+}
+
+/// `floor(f)` for `f` in `[−2^17, 2^17 + 1)` (callers check the range): the
+/// truncation, less one below a negative non-integer; the same integer as
+/// `libm::floorf`, in a few instructions instead of a call.
+#[inline(always)]
+pub(crate) fn floor_cells(f: f32) -> i32 {
+    // |f| <= 2^17 + 1: exact casts both ways.
+    let t = f as i32;
+    if (t as f32) > f { t - 1 } else { t }
 }

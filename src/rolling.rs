@@ -51,7 +51,9 @@
 //! 28 B for 64 × 64 cells of [`crate::P8`].
 
 use crate::cell::{Cell, fuse_into};
-use crate::grid::{AsGrid, AsGridMut, GridView, GridViewMut, Layout, MAX_COORDINATE_CELLS};
+use crate::grid::{
+    AsGrid, AsGridMut, GridView, GridViewMut, Layout, MAX_COORDINATE_CELLS, floor_cells,
+};
 use crate::{Clamp, Error, Geometry};
 
 /// Largest width or height of a [`RollingGrid`], in cells (2¹⁶: a window
@@ -218,7 +220,7 @@ impl<const W: usize, const H: usize, C: Cell> RollingGrid<W, H, C> {
         if !(fx >= -m && fx < m + 1.0 && fy >= -m && fy < m + 1.0) {
             return Err(Error::CoordinateOutOfRange);
         }
-        Ok((floor_small(fx), floor_small(fy)))
+        Ok((floor_cells(fx), floor_cells(fy)))
     }
 
     /// Move the window by whole cells so that world point `(x, y)` (the
@@ -455,16 +457,6 @@ impl<const W: usize, const H: usize, C: Cell> RollingGrid<W, H, C> {
     ) -> Result<crate::RigUpdate, Error> {
         self.view_mut().update_rig(rig, robot, readings)
     }
-}
-
-/// `floor(f)` for `f` in `[−2^16, 2^16 + 1)`: the truncation, less one
-/// below a negative non-integer (the same integer as `libm::floorf`, in a
-/// few instructions instead of a call).
-#[inline(always)]
-fn floor_small(f: f32) -> i32 {
-    // |f| <= 2^16 + 1: exact casts both ways.
-    let t = f as i32;
-    if (t as f32) > f { t - 1 } else { t }
 }
 
 impl<const W: usize, const H: usize, C: Cell> AsGrid<C> for RollingGrid<W, H, C> {
