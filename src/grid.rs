@@ -838,6 +838,16 @@ fn checked_layout<C: Cell>(
     }
 }
 
+/// `floor(f)` for `f` in `[−2^17, 2^17 + 1)` (callers check the range): the
+/// truncation, less one below a negative non-integer; the same integer as
+/// `libm::floorf`, in a few instructions instead of a call.
+#[inline(always)]
+pub(crate) fn floor_cells(f: f32) -> i32 {
+    // |f| <= 2^17 + 1: exact casts both ways.
+    let t = f as i32;
+    if (t as f32) > f { t - 1 } else { t }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1043,14 +1053,4 @@ mod tests {
             Err(Error::InvalidDimensions)
         );
     }
-}
-
-/// `floor(f)` for `f` in `[−2^17, 2^17 + 1)` (callers check the range): the
-/// truncation, less one below a negative non-integer; the same integer as
-/// `libm::floorf`, in a few instructions instead of a call.
-#[inline(always)]
-pub(crate) fn floor_cells(f: f32) -> i32 {
-    // |f| <= 2^17 + 1: exact casts both ways.
-    let t = f as i32;
-    if (t as f32) > f { t - 1 } else { t }
 }
