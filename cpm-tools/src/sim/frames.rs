@@ -26,6 +26,11 @@
 //! maps, read in their own frames) and read the same sonar readings as
 //! [`super::scenario::Simulation`] with the same seed, so the two runs
 //! compare map for map.
+//!
+//! The pieces of the policy are public ([`Sensing`], [`MemberStart`],
+//! [`Placement::after`], [`apart_from_known`], [`rebuild_team`]) so that a
+//! team split over a network (the Zenoh example's unknown-frames mode)
+//! runs the same code and gives the same team map bit for bit.
 
 use std::time::{Duration, Instant};
 
@@ -132,6 +137,291 @@ pub enum Placement {
     },
 }
 
+impl Placement {
+    /// Robot `i`'s placement before any attempt: [`Placement::Reference`]
+    /// for robot 1 (`i == 0`), not tried yet for every other.
+    pub const fn initial(i: usize) -> Placement {
+        if i == 0 {
+            Placement::Reference
+        } else {
+            Placement::Apart(None)
+        }
+    }
+
+    /// The robot's frame in the team's once it is known: the identity for
+    /// the reference, the accepted estimate once placed; `None` while the
+    /// robot is kept apart (not placed, or a candidate).
+    pub fn frame(&self) -> Option<Pose> {
+        match self {
+            Placement::Reference => Some(Pose::new(0.0, 0.0, 0.0)),
+            Placement::Placed { estimate, .. } => Some(estimate.frame),
+            Placement::Apart(_) | Placement::Candidate { .. } => None,
+        }
+    }
+
+    /// The placement after an attempt at `now` seconds that gave `got`: a
+    /// candidate is placed if `got` is within `distinct` metres (at the
+    /// arena's centre) and 5° of it; any other accepted estimate becomes
+    /// the candidate; a refusal keeps the robot apart with its reason. A
+    /// robot already known (the reference, a placed robot) stays as it is.
+    /// Costs two `sin_cos`.
+    pub fn after(self, got: Result<Estimate, Refusal>, now: f32, distinct: f32) -> Placement {
+        if self.frame().is_some() {
+            return self;
+        }
+        match (got, self) {
+            (Ok(estimate), Placement::Candidate { estimate: old, .. })
+                if same_frame(old.frame, estimate.frame, distinct) =>
+            {
+                Placement::Placed { at: now, estimate }
+            }
+            (Ok(estimate), _) => Placement::Candidate { at: now, estimate },
+            (Err(r), _) => Placement::Apart(Some(r)),
+        }
+    }
+}
+
+/// How one robot of [`FramedTeam`] starts: the robot, its frame, its map's
+/// grid, its random stream and its position in its own frame. A robot
+/// process of a team split over a network starts from the same values.
+#[derive(Debug, Clone)]
+pub struct MemberStart {
+    /// The simulated robot (the paper's robot `i + 1`, wandering if
+    /// [`FramesConfig::wander`]).
+    pub robot: Robot,
+    /// The pose of the robot's frame in the world: the world's own for
+    /// robot 1, the start pose for every other.
+    pub frame: Pose,
+    /// The robot's map grid, in its frame: cell size and origin.
+    pub geometry: Geometry,
+    /// Cells across.
+    pub width: usize,
+    /// Cells up.
+    pub height: usize,
+    /// The robot's random stream (sonar noise, tracker, wandering).
+    pub rng: ChaCha8Rng,
+    /// The start position in the robot's own frame.
+    pub here: (f32, f32),
+}
+
+impl MemberStart {
+    /// Robot `i` (0-based) of `config` in `world`: robot 1 maps on the
+    /// arena's grid (the arena and [`FramesConfig::margin`]) in the
+    /// world's frame; every other robot in its start pose's frame, on a
+    /// grid covering the arena as seen from there (the bounding box of the
+    /// arena's corners moved into that frame). Costs the four corners'
+    /// transforms; no map is allocated.
+    ///
+    /// # Errors
+    /// [`Error::InvalidDimensions`] if the paper's team has no robot `i`
+    /// (`i >= 5`); a core error for a bad cell size.
+    pub fn new(config: &FramesConfig, world: &World, i: usize) -> Result<Self, Error> {
+        let robot = paper_team()
+            .into_iter()
+            .nth(i)
+            .ok_or(Error::InvalidDimensions)?;
+        let robot = if config.wander {
+            Robot::new(robot.pose(), Drive::Wander).unwrap_or(robot)
+        } else {
+            robot
+        };
+        let cs = config.cell_size;
+        let m = config.margin;
+        let (frame, geometry, width, height) = if i == 0 {
+            let cells = |extent: f32| ((extent + 2.0 * m) / cs - 1e-3).ceil() as usize;
+            (
+                Pose::new(0.0, 0.0, 0.0),
+                Geometry::new(cs, -m, -m)?,
+                cells(world.width()),
+                cells(world.height()),
+            )
+        } else {
+            let frame = robot.pose();
+            let corners = [
+                (-m, -m),
+                (world.width() + m, -m),
+                (-m, world.height() + m),
+                (world.width() + m, world.height() + m),
+            ];
+            let inv = inverse(frame);
+            let pts: Vec<Pose> = corners
+                .iter()
+                .map(|&(x, y)| compose(inv, Pose::new(x, y, 0.0)))
+                .collect();
+            let lo = |f: fn(&Pose) -> f32| pts.iter().map(f).fold(f32::INFINITY, f32::min);
+            let hi = |f: fn(&Pose) -> f32| pts.iter().map(f).fold(f32::NEG_INFINITY, f32::max);
+            let (x0, y0) = (lo(|p| p.x), lo(|p| p.y));
+            let (x1, y1) = (hi(|p| p.x), hi(|p| p.y));
+            (
+                frame,
+                Geometry::new(cs, x0, y0)?,
+                ((x1 - x0) / cs).ceil() as usize + 1,
+                ((y1 - y0) / cs).ceil() as usize + 1,
+            )
+        };
+        let start = compose(inverse(frame), robot.pose());
+        Ok(MemberStart {
+            robot,
+            frame,
+            geometry,
+            width,
+            height,
+            rng: ChaCha8Rng::seed_from_u64(
+                config.seed ^ 0x9e37_79b9_7f4a_7c15u64.wrapping_mul(i as u64 + 1),
+            ),
+            here: (start.x, start.y),
+        })
+    }
+
+    /// A map on the robot's grid, every cell unknown (the paper's clamp).
+    ///
+    /// # Errors
+    /// A core error if the grid is refused.
+    pub fn grid(&self) -> Result<HeapGrid, Error> {
+        HeapGrid::with_clamp(self.width, self.height, self.geometry, Clamp::PAPER)
+    }
+}
+
+/// What every robot of the team shares: the world, the paper's sonar, the
+/// tracker and the sonar's cone pattern (Eq. 1). Holds the pattern's
+/// table: `PatternSpec::capacity` f32 values for the 30° sonar at
+/// [`FramesConfig::cell_size`].
+#[derive(Debug)]
+pub struct Sensing {
+    world: World,
+    sonar: SonarModel,
+    tracker: Tracker,
+    spec: PatternSpec,
+    values: Vec<f32>,
+}
+
+impl Sensing {
+    /// The sensing of `config` in `world`: the paper's sonar, the paper's
+    /// tracker error if [`FramesConfig::tracker_error`] (else exact), the
+    /// pattern built once.
+    ///
+    /// # Errors
+    /// A core error for a bad cell size.
+    pub fn new(config: &FramesConfig, world: World) -> Result<Self, Error> {
+        let sonar = SonarModel::paper();
+        let spec = PatternSpec::new(sonar.fov(), config.cell_size, 1);
+        let mut values = vec![0.0f32; spec.capacity()];
+        PatternSlice::build(&spec, &mut values)?;
+        Ok(Sensing {
+            world,
+            sonar,
+            tracker: if config.tracker_error {
+                Tracker::paper()
+            } else {
+                Tracker::exact()
+            },
+            spec,
+            values,
+        })
+    }
+
+    /// The world the robots drive in.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The sonar's pattern, for [`Rig::rc_tank`] (checks the table once:
+    /// a pass over its values).
+    ///
+    /// # Errors
+    /// None in practice: the table was built by [`Sensing::new`].
+    pub fn pattern(&self) -> Result<PatternSlice<'_>, Error> {
+        PatternSlice::restore(&self.spec, &self.values)
+    }
+
+    /// One 5 Hz cycle of one robot whose frame is `frame` in the world:
+    /// its 8 sonars read at its true pose, `map` (in its own frame)
+    /// updated through `rig` at the tracker's estimate moved into that
+    /// frame (what odometry would give), then one step of its drive,
+    /// steering by `map`. Draws from `rng` in that order. Returns the
+    /// estimate in the robot's own frame (what it sends as its position).
+    /// Costs 8 sonar readings and one `update_rig` (Eq. 5 over the 8 cones).
+    ///
+    /// # Errors
+    /// A core error if the robot leaves its map.
+    pub fn cycle(
+        &self,
+        rig: &Rig<'_, 8>,
+        robot: &mut Robot,
+        frame: Pose,
+        map: &mut HeapGrid,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Pose, Error> {
+        let truth = robot.pose();
+        let readings: [f32; 8] = core::array::from_fn(|s| {
+            let sensor = truth.compose(RC_TANK_MOUNTS[s]);
+            self.sonar.read(&self.world, sensor, rng)
+        });
+        let believed = self.tracker.observe(truth, rng);
+        // What odometry would give: the pose in the robot's own frame.
+        let own = compose(inverse(frame), believed);
+        let mut map = map.view_mut()?;
+        map.update_rig(rig, own, &readings)?;
+        let front = readings.get(..5).unwrap_or(&[]);
+        let probe = OwnFrame {
+            map: map.view(),
+            inverse: inverse(frame),
+        };
+        robot.step(&self.world, Some(&probe), front, rng);
+        Ok(own)
+    }
+}
+
+/// Whether `frame` for a robot that went along `path` (its positions in
+/// its own frame, one per exchange) keeps it apart from every other robot
+/// whose frame is known (the reference and the placed robots, by
+/// [`Placement::frame`]) at every exchange: [`paths_apart`] against each
+/// in turn, with `body_radius` (0 or less: no check). `others` are the
+/// other robots' placements and paths. Costs one [`paths_apart`] per known
+/// robot (a pass over the two paths).
+///
+/// # Errors
+/// The first [`Refusal::Collision`] found.
+pub fn apart_from_known<'a>(
+    frame: Pose,
+    path: &[(f32, f32)],
+    others: impl IntoIterator<Item = (Placement, &'a [(f32, f32)])>,
+    body_radius: f32,
+) -> Result<(), Refusal> {
+    if body_radius <= 0.0 {
+        return Ok(());
+    }
+    for (placement, other) in others {
+        if let Some(known) = placement.frame() {
+            paths_apart(frame, path, known, other, body_radius)?;
+        }
+    }
+    Ok(())
+}
+
+/// The team map rebuilt from the slots (the leader's copies of the
+/// robots' maps): cleared, then Eq. 6 of every slot whose frame is known
+/// ([`Placement::frame`]) through that frame
+/// ([`cpm::GridViewMut::merge_transformed`], each clamped into the team's
+/// bounds), in the order given. Costs a pass over the team map and one
+/// transformed merge per known slot.
+///
+/// # Errors
+/// A core error if a slot cannot be merged.
+pub fn rebuild_team<'a>(
+    team: &mut HeapGrid,
+    slots: impl IntoIterator<Item = (Placement, &'a HeapGrid)>,
+) -> Result<(), Error> {
+    let mut team = team.view_mut()?;
+    team.clear();
+    for (placement, slot) in slots {
+        if let Some(frame) = placement.frame() {
+            team.merge_transformed(&slot.view()?, frame)?;
+        }
+    }
+    Ok(())
+}
+
 /// One robot of the team in its own frame.
 #[derive(Debug)]
 pub struct FramedMember {
@@ -161,11 +451,7 @@ pub struct FramedMember {
 #[derive(Debug)]
 pub struct FramedTeam {
     config: FramesConfig,
-    world: World,
-    sonar: SonarModel,
-    tracker: Tracker,
-    spec: PatternSpec,
-    values: Vec<f32>,
+    sensing: Sensing,
     members: Vec<FramedMember>,
     team: HeapGrid,
     cycle: u64,
@@ -174,12 +460,21 @@ pub struct FramedTeam {
 
 const RATE_HZ: f32 = super::scenario::RATE_HZ;
 
-fn inverse(t: Pose) -> Pose {
+/// The inverse of the frame `t`: [`compose`]`(inverse(t), compose(t, p))`
+/// is `p` up to rounding. Costs one `sin_cos`.
+///
+/// With `std`'s `sin_cos` and its own order of sums, this is not the
+/// core's [`Pose::compose`] to the bit: a team split over a network uses
+/// these to give [`FramedTeam`]'s maps bit for bit.
+pub fn inverse(t: Pose) -> Pose {
     let (s, c) = t.theta.sin_cos();
     Pose::new(-(c * t.x + s * t.y), s * t.x - c * t.y, -t.theta)
 }
 
-fn compose(t: Pose, p: Pose) -> Pose {
+/// `p`, given in the frame `t`, in the frame `t` is given in (`t` then
+/// `p`). Costs one `sin_cos`; see [`inverse`] for how it differs from
+/// [`Pose::compose`].
+pub fn compose(t: Pose, p: Pose) -> Pose {
     let (s, c) = t.theta.sin_cos();
     Pose::new(
         c * p.x - s * p.y + t.x,
@@ -203,7 +498,7 @@ fn same_frame(a: Pose, b: Pose, distinct: f32) -> bool {
 impl FramedTeam {
     /// Set up the team in `world`: robot 1's map on the scenario's grid
     /// (the arena and the margin), every other robot's on a grid of its own
-    /// frame covering the arena as seen from its start.
+    /// frame covering the arena as seen from its start ([`MemberStart`]).
     ///
     /// # Errors
     /// A core [`Error`] for a bad cell size or a map the core refuses;
@@ -212,86 +507,33 @@ impl FramedTeam {
         if !(1..=5).contains(&config.robots) {
             return Err(Error::InvalidDimensions);
         }
-        let sonar = SonarModel::paper();
-        let spec = PatternSpec::new(sonar.fov(), config.cell_size, 1);
-        let mut values = vec![0.0f32; spec.capacity()];
-        PatternSlice::build(&spec, &mut values)?;
-        let cs = config.cell_size;
-        let m = config.margin;
-        let cells = |extent: f32| ((extent + 2.0 * m) / cs - 1e-3).ceil() as usize;
-        let (w, h) = (cells(world.width()), cells(world.height()));
-        let world_geometry = Geometry::new(cs, -m, -m)?;
-        let corners = [
-            (-m, -m),
-            (world.width() + m, -m),
-            (-m, world.height() + m),
-            (world.width() + m, world.height() + m),
-        ];
+        let sensing = Sensing::new(&config, world)?;
         let mut members = Vec::new();
-        for (i, robot) in paper_team().into_iter().take(config.robots).enumerate() {
-            let robot = if config.wander {
-                Robot::new(robot.pose(), Drive::Wander).unwrap_or(robot)
-            } else {
-                robot
-            };
-            let frame = if i == 0 {
-                Pose::new(0.0, 0.0, 0.0)
-            } else {
-                robot.pose()
-            };
-            let (geometry, gw, gh) = if i == 0 {
-                (world_geometry, w, h)
-            } else {
-                let inv = inverse(frame);
-                let pts: Vec<Pose> = corners
-                    .iter()
-                    .map(|&(x, y)| compose(inv, Pose::new(x, y, 0.0)))
-                    .collect();
-                let lo = |f: fn(&Pose) -> f32| pts.iter().map(f).fold(f32::INFINITY, f32::min);
-                let hi = |f: fn(&Pose) -> f32| pts.iter().map(f).fold(f32::NEG_INFINITY, f32::max);
-                let (x0, y0) = (lo(|p| p.x), lo(|p| p.y));
-                let (x1, y1) = (hi(|p| p.x), hi(|p| p.y));
-                (
-                    Geometry::new(cs, x0, y0)?,
-                    ((x1 - x0) / cs).ceil() as usize + 1,
-                    ((y1 - y0) / cs).ceil() as usize + 1,
-                )
-            };
-            let grid = || HeapGrid::with_clamp(gw, gh, geometry, Clamp::PAPER);
-            let start = compose(inverse(frame), robot.pose());
+        let mut team = None;
+        for i in 0..config.robots {
+            let start = MemberStart::new(&config, sensing.world(), i)?;
+            if i == 0 {
+                team = Some(start.grid()?);
+            }
             members.push(FramedMember {
-                robot,
-                frame,
-                map: grid()?,
-                sent: grid()?,
-                slot: grid()?,
-                rng: ChaCha8Rng::seed_from_u64(
-                    config.seed ^ 0x9e37_79b9_7f4a_7c15u64.wrapping_mul(i as u64 + 1),
-                ),
-                placement: if i == 0 {
-                    Placement::Reference
-                } else {
-                    Placement::Apart(None)
-                },
-                path: vec![(start.x, start.y)],
-                here: (start.x, start.y),
+                map: start.grid()?,
+                sent: start.grid()?,
+                slot: start.grid()?,
+                robot: start.robot,
+                frame: start.frame,
+                rng: start.rng,
+                placement: Placement::initial(i),
+                path: vec![start.here],
+                here: start.here,
                 attempts: 0,
                 align_time: Duration::ZERO,
             });
         }
         Ok(FramedTeam {
             config,
-            world,
-            sonar,
-            tracker: if config.tracker_error {
-                Tracker::paper()
-            } else {
-                Tracker::exact()
-            },
-            spec,
-            values,
+            sensing,
             members,
-            team: HeapGrid::with_clamp(w, h, world_geometry, Clamp::PAPER)?,
+            team: team.ok_or(Error::InvalidDimensions)?,
             cycle: 0,
             packet: vec![
                 Change {
@@ -355,26 +597,13 @@ impl FramedTeam {
     }
 
     fn cycle_robots(&mut self) -> Result<(), Error> {
-        let pattern = PatternSlice::restore(&self.spec, &self.values)?;
+        let pattern = self.sensing.pattern()?;
         let rig = Rig::rc_tank(&pattern);
         for m in &mut self.members {
-            let truth = m.robot.pose();
-            let readings: [f32; 8] = core::array::from_fn(|s| {
-                let sensor = truth.compose(RC_TANK_MOUNTS[s]);
-                self.sonar.read(&self.world, sensor, &mut m.rng)
-            });
-            let believed = self.tracker.observe(truth, &mut m.rng);
-            // What odometry would give: the pose in the robot's own frame.
-            let own = compose(inverse(m.frame), believed);
+            let own = self
+                .sensing
+                .cycle(&rig, &mut m.robot, m.frame, &mut m.map, &mut m.rng)?;
             m.here = (own.x, own.y);
-            let mut map = m.map.view_mut()?;
-            map.update_rig(&rig, own, &readings)?;
-            let front = readings.get(..5).unwrap_or(&[]);
-            let probe = OwnFrame {
-                map: map.view(),
-                inverse: inverse(m.frame),
-            };
-            m.robot.step(&self.world, Some(&probe), front, &mut m.rng);
         }
         Ok(())
     }
@@ -399,10 +628,7 @@ impl FramedTeam {
         if align {
             let now = self.seconds();
             for i in 1..self.members.len() {
-                if !matches!(
-                    self.members[i].placement,
-                    Placement::Apart(_) | Placement::Candidate { .. }
-                ) {
+                if self.members[i].placement.frame().is_some() {
                     continue;
                 }
                 let started = Instant::now();
@@ -411,16 +637,7 @@ impl FramedTeam {
                 let m = &mut self.members[i];
                 m.attempts += 1;
                 m.align_time += started.elapsed();
-                let distinct = self.config.align.distinct;
-                m.placement = match (got, m.placement) {
-                    (Ok(estimate), Placement::Candidate { estimate: old, .. })
-                        if same_frame(old.frame, estimate.frame, distinct) =>
-                    {
-                        Placement::Placed { at: now, estimate }
-                    }
-                    (Ok(estimate), _) => Placement::Candidate { at: now, estimate },
-                    (Err(r), _) => Placement::Apart(Some(r)),
-                };
+                m.placement = m.placement.after(got, now, self.config.align.distinct);
                 if matches!(m.placement, Placement::Placed { .. }) {
                     self.rebuild()?;
                 }
@@ -435,36 +652,16 @@ impl FramedTeam {
         let Some(me) = self.members.get(i) else {
             return Ok(());
         };
-        if self.config.body_radius <= 0.0 {
-            return Ok(());
-        }
-        for (j, other) in self.members.iter().enumerate() {
-            let known = match other.placement {
-                Placement::Reference => Pose::new(0.0, 0.0, 0.0),
-                Placement::Placed { estimate, .. } => estimate.frame,
-                Placement::Apart(_) | Placement::Candidate { .. } => continue,
-            };
-            if j == i {
-                continue;
-            }
-            paths_apart(frame, &me.path, known, &other.path, self.config.body_radius)?;
-        }
-        Ok(())
+        let others = (self.members.iter().enumerate())
+            .filter(|&(j, _)| j != i)
+            .map(|(_, o)| (o.placement, o.path.as_slice()));
+        apart_from_known(frame, &me.path, others, self.config.body_radius)
     }
 
     /// The team map: robot 1's slot, and every placed robot's slot through
     /// its estimated frame (Eq. 6, each clamped into the team's bounds).
     fn rebuild(&mut self) -> Result<(), Error> {
-        let mut team = self.team.view_mut()?;
-        team.clear();
-        for m in &self.members {
-            let frame = match m.placement {
-                Placement::Reference => Pose::new(0.0, 0.0, 0.0),
-                Placement::Placed { estimate, .. } => estimate.frame,
-                Placement::Apart(_) | Placement::Candidate { .. } => continue,
-            };
-            team.merge_transformed(&m.slot.view()?, frame)?;
-        }
-        Ok(())
+        let slots = self.members.iter().map(|m| (m.placement, &m.slot));
+        rebuild_team(&mut self.team, slots)
     }
 }

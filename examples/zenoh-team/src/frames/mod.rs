@@ -38,14 +38,14 @@ use std::time::{Duration, Instant};
 
 use cpm::exchange::{Change, apply_changes, collect_changes};
 use cpm::wire::{self, Expect, Packet, UpdateHeader};
-use cpm::{Clamp, Geometry, GridView, PatternSlice, PatternSpec, Pose, RC_TANK_MOUNTS, Rig};
+use cpm::{Clamp, Geometry, GridView, Pose, Rig};
 use cpm_tools::HeapGrid;
-use cpm_tools::align::{Params, Refusal, estimate, paths_apart};
-use cpm_tools::sim::frames::{FramesConfig, Placement};
-use cpm_tools::sim::robot::{Drive, MapProbe, Robot, Tracker, paper_team};
-use cpm_tools::sim::sonar::SonarModel;
+use cpm_tools::align::{Params, Refusal, estimate};
+use cpm_tools::sim::frames::{
+    FramesConfig, MemberStart, Placement, Sensing, apart_from_known, rebuild_team,
+};
+use cpm_tools::sim::robot::Robot;
 use cpm_tools::sim::world::World;
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::team::Plan;
@@ -65,62 +65,13 @@ pub fn config(plan: &Plan, wander: bool, align_period: f32) -> FramesConfig {
     }
 }
 
-fn inverse(t: Pose) -> Pose {
-    let (s, c) = t.theta.sin_cos();
-    Pose::new(-(c * t.x + s * t.y), s * t.x - c * t.y, -t.theta)
-}
+/// What every robot shares: the arena, the sonar, the tracker, the
+/// pattern (`FramedTeam`'s own).
+pub type Shared = Sensing;
 
-fn compose(t: Pose, p: Pose) -> Pose {
-    let (s, c) = t.theta.sin_cos();
-    Pose::new(
-        c * p.x - s * p.y + t.x,
-        s * p.x + c * p.y + t.y,
-        p.theta + t.theta,
-    )
-}
-
-/// A robot's map read at world points (what the robot, knowing its pose in
-/// its own frame, reads of its own map).
-struct OwnFrame<'a> {
-    map: GridView<'a>,
-    inverse: Pose,
-}
-
-impl MapProbe for OwnFrame<'_> {
-    fn probability_at(&self, x: f32, y: f32) -> Option<f32> {
-        let p = compose(self.inverse, Pose::new(x, y, 0.0));
-        self.map.probability_at(p.x, p.y)
-    }
-}
-
-/// What every robot shares: the arena, the sonar, the tracker, the pattern.
-pub struct Shared {
-    world: World,
-    sonar: SonarModel,
-    tracker: Tracker,
-    spec: PatternSpec,
-    values: Vec<f32>,
-}
-
-impl Shared {
-    /// As `FramedTeam` sets them up.
-    pub fn new(c: &FramesConfig) -> Result<Self, Box<dyn Error>> {
-        let sonar = SonarModel::paper();
-        let spec = PatternSpec::new(sonar.fov(), c.cell_size, 1);
-        let mut values = vec![0.0f32; spec.capacity()];
-        PatternSlice::build(&spec, &mut values)?;
-        Ok(Shared {
-            world: World::paper_arena(),
-            sonar,
-            tracker: if c.tracker_error {
-                Tracker::paper()
-            } else {
-                Tracker::exact()
-            },
-            spec,
-            values,
-        })
-    }
+/// The sensing of `c` in the paper's arena, as `FramedTeam` sets it up.
+pub fn shared(c: &FramesConfig) -> Result<Shared, cpm::Error> {
+    Sensing::new(c, World::paper_arena())
 }
 
 /// A robot's map grid in its own frame: geometry and size.
@@ -165,55 +116,6 @@ impl Shape {
     }
 }
 
-/// Robot `i`'s frame and map shape, as `FramedTeam::new` makes them:
-/// robot 0 maps on the arena's grid in the world's frame; every other
-/// robot in its start pose's frame on a grid covering the arena as seen
-/// from there.
-fn shape_of(
-    c: &FramesConfig,
-    world: &World,
-    i: usize,
-    start: Pose,
-) -> Result<(Pose, Shape), cpm::Error> {
-    let cs = c.cell_size;
-    let m = c.margin;
-    let cells = |extent: f32| ((extent + 2.0 * m) / cs - 1e-3).ceil() as usize;
-    let (w, h) = (cells(world.width()), cells(world.height()));
-    if i == 0 {
-        return Ok((
-            Pose::new(0.0, 0.0, 0.0),
-            Shape {
-                geometry: Geometry::new(cs, -m, -m)?,
-                width: w,
-                height: h,
-            },
-        ));
-    }
-    let corners = [
-        (-m, -m),
-        (world.width() + m, -m),
-        (-m, world.height() + m),
-        (world.width() + m, world.height() + m),
-    ];
-    let inv = inverse(start);
-    let pts: Vec<Pose> = corners
-        .iter()
-        .map(|&(x, y)| compose(inv, Pose::new(x, y, 0.0)))
-        .collect();
-    let lo = |f: fn(&Pose) -> f32| pts.iter().map(f).fold(f32::INFINITY, f32::min);
-    let hi = |f: fn(&Pose) -> f32| pts.iter().map(f).fold(f32::NEG_INFINITY, f32::max);
-    let (x0, y0) = (lo(|p| p.x), lo(|p| p.y));
-    let (x1, y1) = (hi(|p| p.x), hi(|p| p.y));
-    Ok((
-        start,
-        Shape {
-            geometry: Geometry::new(cs, x0, y0)?,
-            width: ((x1 - x0) / cs).ceil() as usize + 1,
-            height: ((y1 - y0) / cs).ceil() as usize + 1,
-        },
-    ))
-}
-
 /// One robot in its own frame.
 pub struct FramedRobot {
     /// Robot id (0 is the team's frame).
@@ -249,29 +151,20 @@ impl FramedRobot {
         k: u8,
         packet: usize,
     ) -> Result<Self, Box<dyn Error>> {
-        let i = usize::from(k);
-        let robot = paper_team()
-            .into_iter()
-            .nth(i)
-            .ok_or("the paper's team has 5 robots")?;
-        let robot = if c.wander {
-            Robot::new(robot.pose(), Drive::Wander).unwrap_or(robot)
-        } else {
-            robot
+        let start = MemberStart::new(c, shared.world(), usize::from(k))?;
+        let shape = Shape {
+            geometry: start.geometry,
+            width: start.width,
+            height: start.height,
         };
-        let (frame, shape) = shape_of(c, &shared.world, i, robot.pose())?;
-        let grid = || HeapGrid::with_clamp(shape.width, shape.height, shape.geometry, CLAMP);
-        let start = compose(inverse(frame), robot.pose());
         Ok(FramedRobot {
             id: k,
-            robot,
-            frame,
+            map: start.grid()?,
+            sent: start.grid()?,
+            robot: start.robot,
+            frame: start.frame,
             shape,
-            map: grid()?,
-            sent: grid()?,
-            rng: ChaCha8Rng::seed_from_u64(
-                c.seed ^ 0x9e37_79b9_7f4a_7c15u64.wrapping_mul(i as u64 + 1),
-            ),
+            rng: start.rng,
             changes: vec![
                 Change {
                     index: 0,
@@ -281,7 +174,7 @@ impl FramedRobot {
             ],
             buf: vec![0; packet.max(32)],
             sequence: 0,
-            here: (start.x, start.y),
+            here: start.here,
             wire_bytes: 0,
             packets: 0,
             cycles: 0,
@@ -291,26 +184,16 @@ impl FramedRobot {
     /// One 5 Hz cycle, as `FramedTeam`'s: read at the true pose, update the
     /// map at the pose in the robot's own frame, drive on its own map.
     pub fn cycle(&mut self, shared: &Shared) -> Result<(), Box<dyn Error>> {
-        let pattern = PatternSlice::restore(&shared.spec, &shared.values)?;
+        let pattern = shared.pattern()?;
         let rig = Rig::rc_tank(&pattern);
-        let truth = self.robot.pose();
-        let rng = &mut self.rng;
-        let readings: [f32; 8] = core::array::from_fn(|s| {
-            let sensor = truth.compose(RC_TANK_MOUNTS[s]);
-            shared.sonar.read(&shared.world, sensor, rng)
-        });
-        let believed = shared.tracker.observe(truth, &mut self.rng);
-        let own = compose(inverse(self.frame), believed);
+        let own = shared.cycle(
+            &rig,
+            &mut self.robot,
+            self.frame,
+            &mut self.map,
+            &mut self.rng,
+        )?;
         self.here = (own.x, own.y);
-        let mut map = self.map.view_mut()?;
-        map.update_rig(&rig, own, &readings)?;
-        let front = readings.get(..5).unwrap_or(&[]);
-        let probe = OwnFrame {
-            map: map.view(),
-            inverse: inverse(self.frame),
-        };
-        self.robot
-            .step(&shared.world, Some(&probe), front, &mut self.rng);
         self.cycles += 1;
         Ok(())
     }
@@ -416,18 +299,6 @@ pub struct Placer {
     done: bool,
 }
 
-/// Whether two frames put the arena's centre within `distinct` metres of
-/// each other and turn it by less than 5° (`FramedTeam`'s confirmation).
-fn same_frame(a: Pose, b: Pose, distinct: f32) -> bool {
-    let d = (a.theta - b.theta).rem_euclid(std::f32::consts::TAU);
-    let turn = d.min(std::f32::consts::TAU - d);
-    let (pa, pb) = (
-        compose(a, Pose::new(6.0, 6.0, 0.0)),
-        compose(b, Pose::new(6.0, 6.0, 0.0)),
-    );
-    (pa.x - pb.x).hypot(pa.y - pb.y) <= distinct && turn < 5.0f32.to_radians()
-}
-
 impl Placer {
     /// For `robots` robots of `c` (its `align` and `body_radius`),
     /// aligning every `align_cycles` cycles.
@@ -443,11 +314,7 @@ impl Placer {
                     queue: VecDeque::new(),
                     reached: false,
                     path: Vec::new(),
-                    placement: if i == 0 {
-                        Placement::Reference
-                    } else {
-                        Placement::Apart(None)
-                    },
+                    placement: Placement::initial(i),
                     attempts: 0,
                     align_time: Duration::ZERO,
                 })
@@ -569,10 +436,7 @@ impl Placer {
             let Some(seat) = self.seats.get(i) else {
                 continue;
             };
-            if !matches!(
-                seat.placement,
-                Placement::Apart(_) | Placement::Candidate { .. }
-            ) {
+            if seat.placement.frame().is_some() {
                 continue;
             }
             let (Some(team), Some(slot)) = (&self.team, &seat.slot) else {
@@ -586,15 +450,7 @@ impl Placer {
             };
             m.attempts += 1;
             m.align_time += started.elapsed();
-            m.placement = match (got, m.placement) {
-                (Ok(estimate), Placement::Candidate { estimate: old, .. })
-                    if same_frame(old.frame, estimate.frame, self.params.distinct) =>
-                {
-                    Placement::Placed { at: now, estimate }
-                }
-                (Ok(estimate), _) => Placement::Candidate { at: now, estimate },
-                (Err(r), _) => Placement::Apart(Some(r)),
-            };
+            m.placement = m.placement.after(got, now, self.params.distinct);
             if matches!(m.placement, Placement::Placed { .. }) {
                 self.rebuild()?;
             }
@@ -609,21 +465,10 @@ impl Placer {
         let Some(me) = self.seats.get(i) else {
             return Ok(());
         };
-        if self.body_radius <= 0.0 {
-            return Ok(());
-        }
-        for (j, other) in self.seats.iter().enumerate() {
-            let known = match other.placement {
-                Placement::Reference => Pose::new(0.0, 0.0, 0.0),
-                Placement::Placed { estimate, .. } => estimate.frame,
-                Placement::Apart(_) | Placement::Candidate { .. } => continue,
-            };
-            if j == i {
-                continue;
-            }
-            paths_apart(frame, &me.path, known, &other.path, self.body_radius)?;
-        }
-        Ok(())
+        let others = (self.seats.iter().enumerate())
+            .filter(|&(j, _)| j != i)
+            .map(|(_, o)| (o.placement, o.path.as_slice()));
+        apart_from_known(frame, &me.path, others, self.body_radius)
     }
 
     /// The team map: robot 0's slot and every placed robot's slot through
@@ -632,19 +477,8 @@ impl Placer {
         let Some(team) = &mut self.team else {
             return Ok(());
         };
-        let mut view = team.view_mut()?;
-        view.clear();
-        for s in &self.seats {
-            let frame = match s.placement {
-                Placement::Reference => Pose::new(0.0, 0.0, 0.0),
-                Placement::Placed { estimate, .. } => estimate.frame,
-                Placement::Apart(_) | Placement::Candidate { .. } => continue,
-            };
-            if let Some(slot) = &s.slot {
-                view.merge_transformed(&slot.view()?, frame)?;
-            }
-        }
-        Ok(())
+        let slots = (self.seats.iter()).filter_map(|s| Some((s.placement, s.slot.as_ref()?)));
+        Ok(rebuild_team(team, slots)?)
     }
 
     /// Whether the last exchange is in.

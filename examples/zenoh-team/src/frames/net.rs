@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use cpm_tools::sim::frames::Placement;
 use cpm_tools::sim::render::Image;
 
-use super::{FramedRobot, Placer, SHAPE, Shared, cells_of, config, mark};
+use super::{FramedRobot, Placer, SHAPE, cells_of, config, mark};
 use crate::clock::{process_cpu_ns, tcp_count};
 use crate::session::{RobotLink, pace, report_until_bye, serve, wait_start};
 use crate::team::{Plan, map_hash};
@@ -139,7 +139,7 @@ pub fn map<T: Transport>(
 ) -> Result<serde_json::Value, Box<dyn Error>> {
     let deadline = Instant::now() + timeout;
     let c = config(plan, wander, 10.0);
-    let shared = Shared::new(&c)?;
+    let shared = super::shared(&c)?;
     let mut links = ids
         .iter()
         .map(|&k| Ok(RobotLink::new(k, open(k)?)))
