@@ -314,7 +314,7 @@ fn run_rolling(a: &RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     for n in teams {
         let cycles = (seconds * RATE_HZ).round() as u64;
         let exchange_cycles = (a.exchange_period * RATE_HZ).round() as u64;
-        let setup = rolling::run::Setup {
+        let setup = run::Setup {
             plan: plan(n, a.seed, cycles, exchange_cycles, a.packet, false),
             speedup,
             per_process: a.per_process.unwrap_or(if n <= 20 { 1 } else { 25 }),

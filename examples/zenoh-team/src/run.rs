@@ -9,7 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
-use cpm::quality::{Thresholds, assess};
+use cpm::quality::{Quality, Thresholds, assess};
 use cpm_tools::sim::scenario::truth;
 use serde_json::Value;
 
@@ -268,11 +268,7 @@ pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
             return Err(format!("robot {} ended with unacknowledged changes", r.id).into());
         }
     }
-    let max_diff = team
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
+    let max_diff = max_abs_diff(&team, &reference);
     let differing = team
         .iter()
         .zip(&reference)
@@ -345,7 +341,8 @@ pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
     })
 }
 
-fn read_map(path: &Path, cells: usize) -> Result<Vec<f32>, Box<dyn Error>> {
+/// The map a leader wrote (`team.f32`: `cells` f32 LE).
+pub fn read_map(path: &Path, cells: usize) -> Result<Vec<f32>, Box<dyn Error>> {
     let bytes = std::fs::read(path)?;
     if bytes.len() != 4 * cells {
         return Err(format!("{} is not a map of {cells} cells", path.display()).into());
@@ -354,6 +351,47 @@ fn read_map(path: &Path, cells: usize) -> Result<Vec<f32>, Box<dyn Error>> {
         .chunks_exact(4)
         .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
         .collect())
+}
+
+/// The largest `|a - b|` over two maps' cells (NaN-blind: `f32::max`).
+pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max)
+}
+
+/// Whether the Zenoh team map is the in-process one bit for bit; the
+/// largest difference (0 when it is).
+pub fn same_bits(zenoh: &[f32], reference: &[f32]) -> Result<f32, Box<dyn Error>> {
+    let max_diff = max_abs_diff(zenoh, reference);
+    if !zenoh
+        .iter()
+        .zip(reference)
+        .all(|(a, b)| a.to_bits() == b.to_bits())
+    {
+        return Err(
+            format!("the Zenoh team map is not the in-process one (max |Δ| {max_diff})").into(),
+        );
+    }
+    Ok(max_diff)
+}
+
+fn pct(v: Option<f32>) -> String {
+    v.map_or("-".into(), |v| format!("{:.1}%", 100.0 * v))
+}
+
+/// A map's quality as five table columns: coverage, accuracy, obstacle
+/// precision, obstacle recall, Brier.
+pub fn quality_columns(q: &Quality) -> String {
+    format!(
+        "{} | {} | {} | {} | {}",
+        pct(q.coverage()),
+        pct(q.accuracy()),
+        pct(q.precision()),
+        pct(q.recall()),
+        q.brier().map_or("-".into(), |b| format!("{b:.4}"))
+    )
 }
 
 /// The Markdown tables of `rows`: what was measured, then how the run went.

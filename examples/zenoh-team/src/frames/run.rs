@@ -3,7 +3,7 @@
 //! seed, and print the placements and the maps' quality.
 
 use std::error::Error;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 use cpm::quality::{Quality, Thresholds, assess};
@@ -13,7 +13,7 @@ use cpm_tools::sim::world::World;
 use serde_json::Value;
 
 use super::{cells_of, config};
-use crate::run::{common, launch, port};
+use crate::run::{common, launch, port, quality_columns, read_map, same_bits};
 use crate::team::{Plan, map_hash};
 
 /// How one unknown-frames run is set up.
@@ -44,19 +44,8 @@ fn kind(p: &Placement) -> (&'static str, Option<f32>) {
     }
 }
 
-fn pct(v: Option<f32>) -> String {
-    v.map_or("-".into(), |v| format!("{:.1}%", 100.0 * v))
-}
-
 fn row(name: &str, q: &Quality) -> String {
-    format!(
-        "| {name} | {} | {} | {} | {} | {} |\n",
-        pct(q.coverage()),
-        pct(q.accuracy()),
-        pct(q.precision()),
-        pct(q.recall()),
-        q.brier().map_or("-".into(), |b| format!("{b:.4}"))
-    )
+    format!("| {name} | {} |\n", quality_columns(q))
 }
 
 /// One run; returns its Markdown tables.
@@ -80,20 +69,7 @@ pub fn run(setup: &Setup) -> Result<String, Box<dyn Error>> {
     team.run_until(plan.seconds() as f32)?;
     let reference = cells_of(&team.team_map()?);
     let zenoh = read_map(&out.join("team.f32"), reference.len())?;
-    let max_diff = zenoh
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
-    if !zenoh
-        .iter()
-        .zip(&reference)
-        .all(|(a, b)| a.to_bits() == b.to_bits())
-    {
-        return Err(
-            format!("the Zenoh team map is not the in-process one (max |Δ| {max_diff})").into(),
-        );
-    }
+    let max_diff = same_bits(&zenoh, &reference)?;
     let seats = got.leader["seats"].as_array().ok_or("no seats")?;
     let reports = got.leader["robots"].as_array().ok_or("no robot reports")?;
     if seats.len() != plan.robots || reports.len() != plan.robots {
@@ -270,15 +246,4 @@ pub fn same_path(got: &Value, path: &[(f32, f32)]) -> bool {
                     && p[1].as_u64() == Some(u64::from(y.to_bits()))
             })
     })
-}
-
-fn read_map(path: &Path, cells: usize) -> Result<Vec<f32>, Box<dyn Error>> {
-    let bytes = std::fs::read(path)?;
-    if bytes.len() != 4 * cells {
-        return Err(format!("{} is not a map of {cells} cells", path.display()).into());
-    }
-    Ok(bytes
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect())
 }

@@ -2,8 +2,6 @@
 //! map against the in-process run of the same plan, measure, draw.
 
 use std::error::Error;
-use std::path::PathBuf;
-use std::time::Duration;
 
 use cpm::quality::{Quality, Thresholds, assess};
 use cpm_tools::sim::render::{Image, robot_colour};
@@ -11,25 +9,7 @@ use cpm_tools::sim::scenario::truth;
 use serde_json::Value;
 
 use super::{Floor, full_team, in_process, starts, team_cells};
-use crate::run::{common, launch, port};
-use crate::team::Plan;
-
-/// How one rolling run is set up.
-#[derive(Debug, Clone)]
-pub struct Setup {
-    /// What every process agrees on.
-    pub plan: Plan,
-    /// Simulated seconds per wall-clock second.
-    pub speedup: f64,
-    /// Robots per robot process.
-    pub per_process: usize,
-    /// Loopback TCP port of the leader, or `None` for a free one.
-    pub port: Option<u16>,
-    /// Folder for the maps and pictures.
-    pub out: PathBuf,
-    /// Wall-clock limit of the run.
-    pub timeout: Duration,
-}
+use crate::run::{Setup, common, launch, port, quality_columns, read_map, same_bits};
 
 /// What one rolling run measured.
 #[derive(Debug, Clone)]
@@ -70,20 +50,7 @@ pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
     let (leader, team) = in_process(&floor, &plan)?;
     let reference = team_cells(&floor, &leader)?;
     let zenoh = read_map(&out.join("team.f32"), floor.cells())?;
-    let max_diff = zenoh
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
-    let same = zenoh
-        .iter()
-        .zip(&reference)
-        .all(|(a, b)| a.to_bits() == b.to_bits());
-    if !same {
-        return Err(
-            format!("the Zenoh team map is not the in-process one (max |Δ| {max_diff})").into(),
-        );
-    }
+    let max_diff = same_bits(&zenoh, &reference)?;
     let reports = got.leader["robots"]
         .as_array()
         .ok_or("no robot reports")?
@@ -203,21 +170,6 @@ pub fn run(setup: &Setup) -> Result<Row, Box<dyn Error>> {
     })
 }
 
-fn read_map(path: &std::path::Path, cells: usize) -> Result<Vec<f32>, Box<dyn Error>> {
-    let bytes = std::fs::read(path)?;
-    if bytes.len() != 4 * cells {
-        return Err(format!("{} is not a map of {cells} cells", path.display()).into());
-    }
-    Ok(bytes
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect())
-}
-
-fn pct(v: Option<f32>) -> String {
-    v.map_or("-".into(), |v| format!("{:.1}%", 100.0 * v))
-}
-
 /// The Markdown tables of `rows`.
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
@@ -230,13 +182,9 @@ pub fn table(rows: &[Row]) -> String {
             ("in process, full-size robot maps", &r.full),
         ] {
             s.push_str(&format!(
-                "| {} | {name} | {} | {} | {} | {} | {} |\n",
+                "| {} | {name} | {} |\n",
                 r.robots,
-                pct(q.coverage()),
-                pct(q.accuracy()),
-                pct(q.precision()),
-                pct(q.recall()),
-                q.brier().map_or("-".into(), |b| format!("{b:.4}")),
+                quality_columns(q)
             ));
         }
     }
