@@ -21,8 +21,8 @@ use std::time::Instant;
 use clap::Parser;
 use cpm::{CellSlot, Clamp, FieldOfView, OnePassScratch, PatternSlice, PatternSpec, ScanFusion};
 use cpm_tools::HeapGrid;
-use cpm_tools::eval::{self, Fit, Reference};
-use cpm_tools::mapio::Occupancy;
+use cpm_tools::eval::{Fit, Reference};
+use cpm_tools::goal::{self, Scores};
 use cpm_tools::replay::{self, Options, Report, Settings, Sweeps};
 
 #[derive(Debug, Parser)]
@@ -86,31 +86,16 @@ fn replay(log: &Path, settings: Settings, baseline: bool) -> Report {
     replay::run(log, &options, &mut |_, _| {}).unwrap_or_else(|e| fail(&e.to_string()))
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Scores {
-    f1: f64,
-    free: f64,
-    occupied_free: f64,
-}
-
-impl Scores {
-    fn of<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit) -> Self {
-        let s = eval::score(reference, map, fit);
-        let fs = eval::free_space(reference, map, fit);
-        Scores {
-            f1: s.f1,
-            free: fs.free_called_free,
-            occupied_free: fs.occupied_called_free,
-        }
-    }
-
-    /// `examples/realdata.rs`'s slack against the baseline, in points.
-    fn slack(&self, base: &Scores) -> f64 {
-        let f1 = 100.0 * (self.f1 - base.f1);
-        let free = 100.0 * (self.free - base.free) + 2.0;
-        let occupied = 100.0 * (base.occupied_free - self.occupied_free);
-        f1.min(free).min(occupied)
-    }
+/// A log, its picture and the placement `examples/realdata.rs` finds at
+/// 10 cm: the better of the paper model's and the baseline's fits.
+fn open(args: &Args, name: &str) -> (PathBuf, Reference, Fit) {
+    let path = args.data.join(format!("{name}-corrected.log.gz"));
+    let reference = Reference::open(&args.data.join(format!("{name}-corrected.png")))
+        .unwrap_or_else(|e| fail(&e.to_string()));
+    let fit = goal::placement(&path, &reference, 0.1, args.range)
+        .unwrap_or_else(|e| fail(&e.to_string()))
+        .unwrap_or_else(|| fail("no placement"));
+    (path, reference, fit)
 }
 
 /// The log replayed scan by scan with `fusion`'s rule into a map shaped
@@ -183,31 +168,7 @@ fn main() {
     // slack[cell][log][fusion]
     let mut slack = vec![[[0.0f64; 2]; 2]; args.cells.len()];
     for (li, name) in LOGS.iter().enumerate() {
-        let path = args.data.join(format!("{name}-corrected.log.gz"));
-        let reference = Reference::open(&args.data.join(format!("{name}-corrected.png")))
-            .unwrap_or_else(|e| fail(&e.to_string()));
-        // The placement as `examples/realdata.rs` finds it at 10 cm: the
-        // better of the paper model's and the baseline's fits.
-        let mut paper = Settings::paper();
-        paper.cell_size = 0.1;
-        paper.max_range = args.range;
-        let r = replay(&path, paper, true);
-        let fits = [
-            r.map
-                .view()
-                .ok()
-                .and_then(|v| eval::fit(&reference, &v).ok()),
-            r.baseline
-                .as_ref()
-                .and_then(|b| eval::fit(&reference, b).ok()),
-        ];
-        let Some((fit, _)) = fits
-            .into_iter()
-            .flatten()
-            .max_by(|a, b| a.1.f1.total_cmp(&b.1.f1))
-        else {
-            fail("no placement")
-        };
+        let (path, reference, fit) = open(&args, name);
         for (ci, &cell) in args.cells.iter().enumerate() {
             for (label, base_settings) in [
                 ("recommended", Settings::recommended_laser()),
@@ -294,29 +255,7 @@ fn search(args: &Args, cell: f32) {
     // table[log][fusion][setting]
     let mut table = vec![vec![Vec::new(); 2]; 2];
     for (li, name) in LOGS.iter().enumerate() {
-        let path = args.data.join(format!("{name}-corrected.log.gz"));
-        let reference = Reference::open(&args.data.join(format!("{name}-corrected.png")))
-            .unwrap_or_else(|e| fail(&e.to_string()));
-        let mut paper = Settings::paper();
-        paper.cell_size = 0.1;
-        paper.max_range = args.range;
-        let r = replay(&path, paper, true);
-        let fits = [
-            r.map
-                .view()
-                .ok()
-                .and_then(|v| eval::fit(&reference, &v).ok()),
-            r.baseline
-                .as_ref()
-                .and_then(|b| eval::fit(&reference, b).ok()),
-        ];
-        let Some((fit, _)) = fits
-            .into_iter()
-            .flatten()
-            .max_by(|a, b| a.1.f1.total_cmp(&b.1.f1))
-        else {
-            fail("no placement")
-        };
+        let (path, reference, fit) = open(args, name);
         let like = replay(
             &path,
             Settings {

@@ -37,7 +37,8 @@ use clap::Parser;
 use cpm::{Clamp, FieldOfView, Geometry, Measurement, NoEcho, PatternSlice, PatternSpec};
 use cpm_tools::HeapGrid;
 use cpm_tools::baseline::RayMap;
-use cpm_tools::eval::{self, Fit, Reference};
+use cpm_tools::eval::{Fit, Reference};
+use cpm_tools::goal;
 use cpm_tools::mapio::{self, Class, Occupancy, ProbabilityMap};
 use cpm_tools::replay::{self, Options, Report, Settings, Sweeps};
 
@@ -105,54 +106,39 @@ fn replay(log: &Path, settings: Settings, baseline: bool) -> Report {
     )
 }
 
-/// Everything one map is scored on.
+/// Everything one map is scored on: the goal's scores and the walls kept.
 #[derive(Debug, Clone, Copy, Default)]
 struct Scores {
-    f1: f64,
-    precision: f64,
-    recall: f64,
-    /// Share of the picture's free pixels called free, and of its occupied
-    /// pixels called free.
-    free: f64,
-    occupied_free: f64,
+    goal: goal::Scores,
     walls: f64,
 }
 
 impl Scores {
     fn of<M: Occupancy + ?Sized>(reference: &Reference, map: &M, fit: &Fit, walls: f64) -> Self {
-        let s = eval::score(reference, map, fit);
-        let fs = eval::free_space(reference, map, fit);
         Scores {
-            f1: s.f1,
-            precision: s.precision,
-            recall: s.recall,
-            free: fs.free_called_free,
-            occupied_free: fs.occupied_called_free,
+            goal: goal::Scores::of(reference, map, fit),
             walls,
         }
     }
 
     /// The second rule's walls-first test (see the module docs).
     fn keeps_walls(&self, base: &Scores) -> bool {
-        self.f1 >= base.f1 && self.occupied_free <= base.occupied_free
+        self.goal.f1 >= base.goal.f1 && self.goal.occupied_free <= base.goal.occupied_free
     }
 
     /// The least margin over the goal, in points (see the module docs).
     fn slack(&self, base: &Scores) -> f64 {
-        let f1 = 100.0 * (self.f1 - base.f1);
-        let free = 100.0 * (self.free - base.free) + 2.0;
-        let occupied = 100.0 * (base.occupied_free - self.occupied_free);
-        f1.min(free).min(occupied)
+        self.goal.slack(&base.goal)
     }
 
     fn columns(&self) -> String {
         format!(
             "{:.3} | {:.3} | {:.3} | {:.1}% | {:.2}% | {:.3}",
-            self.f1,
-            self.precision,
-            self.recall,
-            100.0 * self.free,
-            100.0 * self.occupied_free,
+            self.goal.f1,
+            self.goal.precision,
+            self.goal.recall,
+            100.0 * self.goal.free,
+            100.0 * self.goal.occupied_free,
             self.walls
         )
     }
@@ -427,26 +413,16 @@ fn open(data: &Path, name: &'static str, cell: f32, range: f32) -> Log {
     };
     // One placement per log: the better of the paper model's and the
     // baseline's fitted placements at the search's cell size.
-    let mut paper = Settings::paper();
-    paper.cell_size = cell;
-    paper.max_range = range;
-    let r = replay(&path, paper, true);
-    let fits = [
-        r.map
-            .view()
-            .ok()
-            .and_then(|v| eval::fit(&reference, &v).ok()),
-        r.baseline
-            .as_ref()
-            .and_then(|b| eval::fit(&reference, b).ok()),
-    ];
-    let Some((fit, _)) = fits
-        .into_iter()
-        .flatten()
-        .max_by(|a, b| a.1.f1.total_cmp(&b.1.f1))
-    else {
-        eprintln!("realdata: {name}: no placement found");
-        std::process::exit(1);
+    let fit = match goal::placement(&path, &reference, cell, range) {
+        Ok(Some(fit)) => fit,
+        Ok(None) => {
+            eprintln!("realdata: {name}: no placement found");
+            std::process::exit(1);
+        }
+        Err(e) => {
+            eprintln!("realdata: {}: {e}", path.display());
+            std::process::exit(1);
+        }
     };
     println!(
         "{name}: placement {:.4} m/pixel, top-left ({:.2}, {:.2})",
@@ -573,7 +549,7 @@ fn main() {
             } else {
                 mine.iter()
                     .filter(|x| x.1.keeps_walls(b))
-                    .max_by(|x, y| x.1.free.total_cmp(&y.1.free))
+                    .max_by(|x, y| x.1.goal.free.total_cmp(&y.1.goal.free))
             };
             let Some((s, sc)) = pick else {
                 continue;
@@ -585,12 +561,12 @@ fn main() {
                     s.label(),
                     sc.slack(b),
                     LOGS.get(oi).unwrap_or(&""),
-                    t.f1,
-                    ob.f1,
-                    100.0 * t.free,
-                    100.0 * ob.free,
-                    100.0 * t.occupied_free,
-                    100.0 * ob.occupied_free,
+                    t.goal.f1,
+                    ob.goal.f1,
+                    100.0 * t.goal.free,
+                    100.0 * ob.goal.free,
+                    100.0 * t.goal.occupied_free,
+                    100.0 * ob.goal.occupied_free,
                     t.slack(ob)
                 );
             }

@@ -21,7 +21,9 @@
 //!   program);
 //! - [`baseline`] and [`eval`]: a ray-casting log-odds mapper to compare
 //!   against, and the occupied-cell F1 score of a map against a published
-//!   picture;
+//!   picture; [`goal`]: a real log's map scored against its picture and
+//!   the baseline (the slack of `docs/REALDATA.md`'s goal), at one
+//!   placement per log;
 //! - [`compare`]: one map against another cell for cell (what a compact
 //!   map keeps of an `f32` one);
 //! - [`align`]: the rigid transform between two robots' maps in unknown
@@ -50,6 +52,7 @@ pub mod bounds;
 pub mod carmen;
 pub mod compare;
 pub mod eval;
+pub mod goal;
 mod heap;
 pub mod jumps;
 mod lines;
