@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Parser;
-use cpm::{CellSlot, Clamp, FieldOfView, OnePassScratch, PatternSlice, PatternSpec, ScanFusion};
+use cpm::{CellSlot, Clamp, OnePassScratch, PatternSlice, PatternSpec, ScanFusion};
 use cpm_tools::HeapGrid;
 use cpm_tools::eval::{Fit, Reference};
 use cpm_tools::goal::{self, Scores};
@@ -118,14 +118,15 @@ fn map_log(log: &Path, settings: Settings, like: &HeapGrid, once: bool) -> (Heap
     for sweep in sweeps {
         let Ok(sweep) = sweep else { continue };
         if spec.is_none() {
-            let range = settings.max_range.min(sweep.max_reading);
-            let fov = FieldOfView::new(range, sweep.aperture, options.min_range)
-                .and_then(|f| f.with_no_echo(settings.no_return))
-                .and_then(|f| f.with_no_return_at(sweep.max_reading.max(range)))
-                .unwrap_or_else(|_| fail("bad field of view"));
-            let s = PatternSpec::new(fov, settings.cell_size, settings.oversample);
-            values = vec![0.0; s.capacity()];
-            PatternSlice::build(&s, &mut values).unwrap_or_else(|_| fail("pattern"));
+            // The pattern `replay::run` maps with.
+            let (s, v) = replay::pattern_table(
+                &settings,
+                sweep.aperture,
+                sweep.max_reading,
+                options.min_range,
+            )
+            .unwrap_or_else(|e| fail(&e.to_string()));
+            values = v;
             spec = Some(s);
         }
         let Some(s) = spec.as_ref() else { continue };

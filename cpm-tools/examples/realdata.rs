@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Parser;
-use cpm::{Clamp, FieldOfView, Geometry, Measurement, NoEcho, PatternSlice, PatternSpec};
+use cpm::{Clamp, Geometry, Measurement, NoEcho, PatternSlice, PatternSpec};
 use cpm_tools::HeapGrid;
 use cpm_tools::baseline::RayMap;
 use cpm_tools::eval::{Fit, Reference};
@@ -271,18 +271,17 @@ fn clearing(log: &Path, settings: Settings, like: &HeapGrid) -> (Clearing, Clear
     for sweep in sweeps {
         let Ok(sweep) = sweep else { continue };
         if spec.is_none() {
-            let range = settings.max_range.min(sweep.max_reading);
-            let fov = FieldOfView::new(range, sweep.aperture, options.min_range)
-                .and_then(|f| f.with_no_echo(settings.no_return))
-                .and_then(|f| f.with_no_return_at(sweep.max_reading.max(range)));
-            let Ok(fov) = fov else {
-                fail("bad field of view")
+            // The pattern `replay::run` maps with.
+            let table = replay::pattern_table(
+                &settings,
+                sweep.aperture,
+                sweep.max_reading,
+                options.min_range,
+            );
+            let Ok((s, v)) = table else {
+                fail("cannot build the pattern")
             };
-            let s = PatternSpec::new(fov, settings.cell_size, settings.oversample);
-            values = vec![0.0; s.capacity()];
-            if PatternSlice::build(&s, &mut values).is_err() {
-                fail("cannot build the pattern");
-            }
+            values = v;
             spec = Some(s);
         }
         let Some(s) = spec.as_ref() else { continue };

@@ -228,17 +228,46 @@ fn reach(m: Measurement, range: f32, no_return: NoEcho) -> f32 {
     }
 }
 
-/// The field of view of the replay's pattern.
-fn field_of_view(
+/// The table of the pattern a replay under `settings` maps with, for a
+/// log whose first scan has beams `aperture` radians wide and readings up
+/// to `max_reading` metres: the cone to the smaller of
+/// [`Settings::max_range`] and `max_reading`, from `min_range`, with the
+/// settings' no-return rule and a no-return reading at `max_reading`;
+/// built ([`PatternSlice::build`], Eq. 1) in a buffer of exactly the size
+/// its spec needs, with [`Settings::certainty_floor`] applied. Restore it
+/// with [`PatternSlice::restore`] and apply the settings' floors with
+/// [`PatternSlice::limit_trust`], as [`run`] does. Costs the table:
+/// `spec.capacity()` f32 (at most [`MAX_PATTERN_ENTRIES`]).
+///
+/// # Errors
+/// [`ReplayError::Setup`] for a bad range, cell size or certainty floor,
+/// or a pattern over [`MAX_PATTERN_ENTRIES`].
+pub fn pattern_table(
     settings: &Settings,
     aperture: f32,
-    min_range: f32,
     max_reading: f32,
-) -> Result<FieldOfView, cpm::Error> {
+    min_range: f32,
+) -> Result<(PatternSpec, Vec<f32>), ReplayError> {
     let range = settings.max_range.min(max_reading);
-    FieldOfView::new(range, aperture, min_range)?
-        .with_no_echo(settings.no_return)?
-        .with_no_return_at(max_reading.max(range))
+    let fov = FieldOfView::new(range, aperture, min_range)
+        .and_then(|f| f.with_no_echo(settings.no_return))
+        .and_then(|f| f.with_no_return_at(max_reading.max(range)))
+        .map_err(ReplayError::Setup)?;
+    // The pattern in a buffer of exactly the size its spec needs: no
+    // capacity to guess for the log's range and beam width.
+    let spec = PatternSpec::new(fov, settings.cell_size, settings.oversample);
+    let mut values = vec![0.0f32; spec.capacity().min(MAX_PATTERN_ENTRIES)];
+    PatternSlice::build(&spec, &mut values).map_err(ReplayError::Setup)?;
+    if let Some(floor) = settings.certainty_floor {
+        if !(floor > 0.0 && floor < 0.5) {
+            return Err(ReplayError::Setup(cpm::Error::InvalidProbability));
+        }
+        // Pattern::limit_certainty, on the buffer.
+        for v in &mut values {
+            *v = v.max(floor);
+        }
+    }
+    Ok((spec, values))
 }
 
 /// Replay the log at `path`; `progress(done, total)` is called after each
@@ -342,23 +371,8 @@ pub fn run_observed<C: Cell>(
         .grid_within(settings.cell_size, margin, options.max_side)
         .map_err(ReplayError::Bounds)?;
 
-    let fov = field_of_view(&settings, aperture, options.min_range, max_reading)
-        .map_err(ReplayError::Setup)?;
-    let range = fov.max_range();
-    // The pattern in a buffer of exactly the size its spec needs: no
-    // capacity to guess for the log's range and beam width.
-    let spec = PatternSpec::new(fov, settings.cell_size, settings.oversample);
-    let mut values = vec![0.0f32; spec.capacity().min(MAX_PATTERN_ENTRIES)];
-    PatternSlice::build(&spec, &mut values).map_err(ReplayError::Setup)?;
-    if let Some(floor) = settings.certainty_floor {
-        if !(floor > 0.0 && floor < 0.5) {
-            return Err(ReplayError::Setup(cpm::Error::InvalidProbability));
-        }
-        // Pattern::limit_certainty, on the buffer.
-        for v in &mut values {
-            *v = v.max(floor);
-        }
-    }
+    let (spec, values) = pattern_table(&settings, aperture, max_reading, options.min_range)?;
+    let range = spec.fov.max_range();
     let mut pattern = PatternSlice::restore(&spec, &values).map_err(ReplayError::Setup)?;
     pattern
         .limit_trust(settings.free_floor, settings.occupied_floor)
@@ -483,7 +497,7 @@ pub fn run_observed<C: Cell>(
             };
             for (b, &m) in sweep.beams.iter().zip(&sweep.readings) {
                 let Measurement::Range(s) = m else { continue };
-                if s < fov.min_range() || s >= range {
+                if s < spec.fov.min_range() || s >= range {
                     continue;
                 }
                 r.echoes += 1;
