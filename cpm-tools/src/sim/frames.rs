@@ -372,26 +372,37 @@ impl Sensing {
     }
 }
 
-/// Whether `frame` for a robot that went along `path` (its positions in
-/// its own frame, one per exchange) keeps it apart from every other robot
+/// Whether `frame` for robot `i` keeps it apart from every other robot
 /// whose frame is known (the reference and the placed robots, by
 /// [`Placement::frame`]) at every exchange: [`paths_apart`] against each
-/// in turn, with `body_radius` (0 or less: no check). `others` are the
-/// other robots' placements and paths. Costs one [`paths_apart`] per known
-/// robot (a pass over the two paths).
+/// in turn, with `body_radius` (0 or less: no check). `robots` are every
+/// robot's placement and path (its positions in its own frame, one per
+/// exchange), robot `i`'s among them; no robot `i`: no check. Costs one
+/// [`paths_apart`] per known robot (a pass over the two paths).
 ///
 /// # Errors
 /// The first [`Refusal::Collision`] found.
-pub fn apart_from_known<'a>(
+pub fn apart_from_known<'a, I>(
+    i: usize,
     frame: Pose,
-    path: &[(f32, f32)],
-    others: impl IntoIterator<Item = (Placement, &'a [(f32, f32)])>,
+    robots: I,
     body_radius: f32,
-) -> Result<(), Refusal> {
+) -> Result<(), Refusal>
+where
+    I: IntoIterator<Item = (Placement, &'a [(f32, f32)])>,
+    I::IntoIter: Clone,
+{
+    let robots = robots.into_iter();
+    let Some((_, path)) = robots.clone().nth(i) else {
+        return Ok(());
+    };
     if body_radius <= 0.0 {
         return Ok(());
     }
-    for (placement, other) in others {
+    for (j, (placement, other)) in robots.enumerate() {
+        if j == i {
+            continue;
+        }
         if let Some(known) = placement.frame() {
             paths_apart(frame, path, known, other, body_radius)?;
         }
@@ -632,8 +643,13 @@ impl FramedTeam {
                     continue;
                 }
                 let started = Instant::now();
+                let paths = self
+                    .members
+                    .iter()
+                    .map(|m| (m.placement, m.path.as_slice()));
+                let body = self.config.body_radius;
                 let got = estimate(&self.team, &self.members[i].slot, &self.config.align)
-                    .and_then(|e| self.apart_from_known(i, e.frame).map(|()| e));
+                    .and_then(|e| apart_from_known(i, e.frame, paths, body).map(|()| e));
                 let m = &mut self.members[i];
                 m.attempts += 1;
                 m.align_time += started.elapsed();
@@ -644,18 +660,6 @@ impl FramedTeam {
             }
         }
         self.rebuild()
-    }
-
-    /// Whether `frame` for robot `i` keeps it apart from every robot whose
-    /// frame is known (robot 1 and the placed ones) at every exchange.
-    fn apart_from_known(&self, i: usize, frame: Pose) -> Result<(), Refusal> {
-        let Some(me) = self.members.get(i) else {
-            return Ok(());
-        };
-        let others = (self.members.iter().enumerate())
-            .filter(|&(j, _)| j != i)
-            .map(|(_, o)| (o.placement, o.path.as_slice()));
-        apart_from_known(frame, &me.path, others, self.config.body_radius)
     }
 
     /// The team map: robot 1's slot, and every placed robot's slot through

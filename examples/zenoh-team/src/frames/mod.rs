@@ -40,7 +40,7 @@ use cpm::exchange::{Change, apply_changes, collect_changes};
 use cpm::wire::{self, Expect, Packet, UpdateHeader};
 use cpm::{Clamp, Geometry, GridView, Pose, Rig};
 use cpm_tools::HeapGrid;
-use cpm_tools::align::{Params, Refusal, estimate};
+use cpm_tools::align::{Params, estimate};
 use cpm_tools::sim::frames::{
     FramesConfig, MemberStart, Placement, Sensing, apart_from_known, rebuild_team,
 };
@@ -443,8 +443,11 @@ impl Placer {
                 continue;
             };
             let started = Instant::now();
+            // FramedTeam's check, in the same order: `paths_apart` against
+            // each known robot in turn.
+            let paths = self.seats.iter().map(|s| (s.placement, s.path.as_slice()));
             let got = estimate(team, slot, &self.params)
-                .and_then(|e| self.apart_from_known(i, e.frame).map(|()| e));
+                .and_then(|e| apart_from_known(i, e.frame, paths, self.body_radius).map(|()| e));
             let Some(m) = self.seats.get_mut(i) else {
                 continue;
             };
@@ -456,19 +459,6 @@ impl Placer {
             }
         }
         Ok(())
-    }
-
-    /// Whether `frame` for robot `i` keeps it apart from robot 0 and every
-    /// placed robot at every exchange (`FramedTeam`'s check, in the same
-    /// order: `paths_apart` against each known robot in turn).
-    fn apart_from_known(&self, i: usize, frame: Pose) -> Result<(), Refusal> {
-        let Some(me) = self.seats.get(i) else {
-            return Ok(());
-        };
-        let others = (self.seats.iter().enumerate())
-            .filter(|&(j, _)| j != i)
-            .map(|(_, o)| (o.placement, o.path.as_slice()));
-        apart_from_known(frame, &me.path, others, self.body_radius)
     }
 
     /// The team map: robot 0's slot and every placed robot's slot through
