@@ -81,6 +81,50 @@ impl Scan<'_> {
     }
 }
 
+impl Scan<'_> {
+    /// [`Scan::fuse_run`] over the cells `begin, begin + stride, …` up to
+    /// `end` of `cells` (0 if `end` is past the slice), by a counted index:
+    /// with `end` checked once against the slice, the index needs no bounds
+    /// check per cell, and the loop is an add and a compare where the
+    /// slice's `step_by` iterator kept a byte count and a shift.
+    #[inline(always)]
+    pub(super) fn fuse_span<C: Cell>(
+        &self,
+        cells: &mut [C],
+        (begin, end, stride): (usize, usize, usize),
+        start: (i32, i32),
+        clamp: &Clamp,
+    ) -> usize {
+        if !COUNTED_RUNS {
+            let Some(span) = cells.get_mut(begin..=end) else {
+                return 0;
+            };
+            // The stride is at least 1; max(1) tells the compiler so, which
+            // removes step_by's panic on 0.
+            return self.fuse_run(span.iter_mut().step_by(stride.max(1)), start, clamp);
+        }
+        if end >= cells.len() || stride > cells.len() {
+            return 0;
+        }
+        let t = &self.table;
+        let floors = (t.free_floor, t.occupied_floor);
+        let mut w = self.walk(start);
+        let mut updated = 0;
+        let mut k = begin;
+        while k <= end {
+            let (o0, d2) = self.step(&mut w);
+            if let Some(cell) = cells.get_mut(k)
+                && fuse_cell::<C, SKIP_BOUND_CELLS>(cell, o0, d2, &self.bands, floors, clamp)
+            {
+                updated += 1;
+            }
+            // `k <= end < len` and `stride <= len`: no wrap.
+            k += stride;
+        }
+        updated
+    }
+}
+
 /// Eq. 2, 3 and 5 for one cell whose pattern entry is `o0` at `Dc² = d2`
 /// (fixed point), with the trust floors `(free, occupied)`; whether the
 /// reading carries evidence there.
@@ -277,15 +321,15 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
                 };
                 let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
                 let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
-                let Some(span) = cells.get_mut(begin..=end) else {
+                if begin > end {
                     break;
-                };
+                }
                 // One loop for rows (stride 1) and columns (stride the width): a
                 // second copy for rows saves about 1 % of the instructions and costs
-                // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
-                // compiler so, which removes step_by's panic on 0.
-                update.updated += scan.fuse_run(
-                    span.iter_mut().step_by((run_stride as usize).max(1)),
+                // 0.7–1 KB of flash.
+                update.updated += scan.fuse_span(
+                    cells,
+                    (begin, end, run_stride as usize),
                     scan.at(line, at),
                     &clamp,
                 );

@@ -66,3 +66,10 @@ pub(super) const DIRECT_D2: bool = cfg!(any(
 /// the only one compiled, on every target.
 pub(super) const FIXED_GRID_COPY: bool =
     !cfg!(feature = "rolling") || !cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
+
+/// Whether a fixed grid's run is walked by a counted buffer index
+/// (`Scan::fuse_span`: the run's last index checked once against the
+/// buffer, then an add and a compare per cell) rather than by the slice's
+/// `step_by` iterator over the run's span: x86 `rig_cycles` 44,125 →
+/// 42,768 instructions (`scripts/icount cpm --cases rig_cycles`).
+pub(super) const COUNTED_RUNS: bool = true;
