@@ -302,6 +302,24 @@ impl Clamp {
         self.clamp(eq5(p, reading))
     }
 
+    /// [`Clamp::held`] for a stored `f32` cell, with the common case first:
+    /// a value already within the bounds is itself, found by one unsigned
+    /// comparison of its bits (positive floats order as their bits; NaN
+    /// and negative values lie outside the range), and only the rest go
+    /// through the NaN test and the clamp. The same result, bit for bit.
+    #[inline(always)]
+    pub(crate) fn held_stored(&self, p: f32) -> f32 {
+        if SOFT_FLOAT {
+            return self.held(p);
+        }
+        let (lo, hi) = (self.lower.to_bits(), self.upper.to_bits());
+        if p.to_bits().wrapping_sub(lo) <= hi.wrapping_sub(lo) {
+            p
+        } else {
+            self.held(p)
+        }
+    }
+
     /// A stored value as reads see it: NaN as unknown (0.5), the rest
     /// clamped into the bounds.
     ///
@@ -498,6 +516,24 @@ mod tests {
             }
             for nan in [f32::NAN, -f32::NAN, f32::from_bits(0x7f80_0001)] {
                 assert_eq!(c.held(nan), 0.5);
+                assert_eq!(c.held_stored(nan), 0.5);
+            }
+            // The stored cell's read, in-range test first: the same bits as
+            // `held` for every value (NaN, negative, subnormal, the bounds
+            // and their neighbours included).
+            let (lo, hi) = (c.lower.to_bits(), c.upper.to_bits());
+            let edges = [
+                lo - 1,
+                lo,
+                lo + 1,
+                hi - 1,
+                hi,
+                hi + 1,
+                0x7f80_0000,
+                0xff80_0000,
+            ];
+            for v in values.iter().copied().chain(edges.map(f32::from_bits)) {
+                assert_eq!(c.held_stored(v).to_bits(), c.held(v).to_bits(), "{v:e}");
             }
         }
     }

@@ -156,7 +156,7 @@ impl Cell for f32 {
 
     #[inline(always)]
     fn read(self, clamp: &Clamp) -> f32 {
-        clamp.held(self)
+        clamp.held_stored(self)
     }
 
     #[inline(always)]
