@@ -277,11 +277,21 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
         // inside its line (x86 `rolling10` 48,319 instructions per cycle,
         // `apply_axis_ring` 48,125 in the same build). The fixed grid's
         // copy is left as it was.
-        for line in first..=last {
+        // `last` is within `slack` lines of the map (`Scan::new`), far below
+        // `i32::MAX`: a half-open range, whose loop is an add and a compare
+        // where `first..=last` kept an exhausted flag.
+        for line in first..last + 1 {
             let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
                 continue;
             };
-            let (a, b) = if line >= line_lo && line < line_end {
+            // On a fixed grid (`line_lo` 0) the line is on the map when it
+            // is below `line_len` as unsigned: one compare.
+            let on_map = if RING {
+                line >= line_lo && line < line_end
+            } else {
+                (line as u32) < (line_len as u32)
+            };
+            let (a, b) = if on_map {
                 (lo.max(run_lo), hi.min(run_last))
             } else {
                 (hi + 1, hi)
