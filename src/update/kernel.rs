@@ -331,9 +331,6 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
                 };
                 let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
                 let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
-                if begin > end {
-                    break;
-                }
                 // One loop for rows (stride 1) and columns (stride the width): a
                 // second copy for rows saves about 1 % of the instructions and costs
                 // 0.7–1 KB of flash.
