@@ -83,7 +83,8 @@ impl Scan<'_> {
 
 impl Scan<'_> {
     /// [`Scan::fuse_run`] over the cells `begin, begin + stride, …` up to
-    /// `end` of `cells` (0 if `end` is past the slice), by a counted index:
+    /// `end` of `cells` (none if `begin > end`, 0 if `end` is past the
+    /// slice), with [`COUNTED_RUNS`] by a counted index:
     /// with `end` checked once against the slice, the index needs no bounds
     /// check per cell, and the loop is an add and a compare where the
     /// slice's `step_by` iterator kept a byte count and a shift.
@@ -91,7 +92,7 @@ impl Scan<'_> {
     pub(super) fn fuse_span<C: Cell>(
         &self,
         cells: &mut [C],
-        (begin, end, stride): (usize, usize, usize),
+        (begin, end, stride): (usize, usize, u32),
         start: (i32, i32),
         clamp: &Clamp,
     ) -> usize {
@@ -101,9 +102,13 @@ impl Scan<'_> {
             };
             // The stride is at least 1; max(1) tells the compiler so, which
             // removes step_by's panic on 0.
-            return self.fuse_run(span.iter_mut().step_by(stride.max(1)), start, clamp);
+            return self.fuse_run(
+                span.iter_mut().step_by((stride as usize).max(1)),
+                start,
+                clamp,
+            );
         }
-        if end >= cells.len() || stride > cells.len() {
+        if end >= cells.len() {
             return 0;
         }
         let t = &self.table;
@@ -118,8 +123,8 @@ impl Scan<'_> {
             {
                 updated += 1;
             }
-            // `k <= end < len` and `stride <= len`: no wrap.
-            k += stride;
+            // `k <= end < len <= isize::MAX` and `stride < 2^32`: no wrap.
+            k += stride as usize;
         }
         updated
     }
@@ -336,7 +341,7 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
                 // 0.7–1 KB of flash.
                 update.updated += scan.fuse_span(
                     cells,
-                    (begin, end, run_stride as usize),
+                    (begin, end, run_stride as u32),
                     scan.at(line, at),
                     &clamp,
                 );

@@ -67,9 +67,12 @@ pub(super) const DIRECT_D2: bool = cfg!(any(
 pub(super) const FIXED_GRID_COPY: bool =
     !cfg!(feature = "rolling") || !cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
 
-/// Whether a fixed grid's run is walked by a counted buffer index
-/// (`Scan::fuse_span`: the run's last index checked once against the
-/// buffer, then an add and a compare per cell) rather than by the slice's
-/// `step_by` iterator over the run's span: x86 `rig_cycles` 44,125 →
-/// 42,768 instructions (`scripts/icount cpm --cases rig_cycles`).
-pub(super) const COUNTED_RUNS: bool = true;
+/// Whether a fixed grid's run along an axis is walked by a counted buffer
+/// index (`Scan::fuse_span`: the run's last index checked once against
+/// the buffer, then an add and a compare per cell) rather than by the
+/// slice's `step_by` iterator over the run's span: on hosted targets. x86
+/// `rig_cycles` 44,125 → 42,768 instructions (`scripts/icount cpm --cases
+/// rig_cycles`). Not on the microcontrollers: on the Cortex-M4F it took
+/// the 1-byte-cell firmware's rig cycle on a fresh map from 48,880 to
+/// about 50,350 (`bash .ci/firmware`, `m4-64-p8`).
+pub(super) const COUNTED_RUNS: bool = !cfg!(target_os = "none");
