@@ -309,7 +309,7 @@ impl Clamp {
     /// through the NaN test and the clamp. The same result, bit for bit.
     #[inline(always)]
     pub(crate) fn held_stored(&self, p: f32) -> f32 {
-        if SOFT_FLOAT {
+        if !IN_BOUNDS_READ_FIRST {
             return self.held(p);
         }
         let (lo, hi) = (self.lower.to_bits(), self.upper.to_bits());
@@ -389,6 +389,15 @@ impl Clamp {
 /// with it, in alternating criterion runs). Either way the cells come out
 /// the same, bit for bit.
 pub(crate) const SKIP_BOUND_CELLS: bool = cfg!(target_os = "none");
+
+/// Whether an `f32` cell's read tests "within the bounds" on its bits
+/// first ([`Clamp::held_stored`]): on hosted targets. x86 `rig_cycles`
+/// 42,768 → 41,297 instructions (`scripts/icount cpm --cases rig_cycles`).
+/// Not on the microcontrollers: on the Cortex-M4F it took the firmware
+/// script's rig cycle from 37,871 to 42,180 instructions, over its 40,000
+/// target (`bash .ci/firmware`, `m4-64`); the soft-float cores compare
+/// the bits already.
+pub(crate) const IN_BOUNDS_READ_FIRST: bool = !cfg!(target_os = "none");
 
 /// Whether this target computes `f32` in software (Cortex-M0/M0+/M3 and
 /// soft-float Arm, RISC-V): there the update loop compares probabilities

@@ -275,8 +275,8 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     let (line_end, run_last) = (line_lo + line_len, run_lo + run_len - 1);
     let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
 
-    if FIXED_GRID_COPY {
-        // Hosts and ARMv7-M. A rolling window there is scanned by
+    if FIXED_GRID_COPY && COUNTED_RUNS {
+        // Hosts. A rolling window there is scanned by
         // `apply_axis_ring`, so with `RING` this copy is not reached; it
         // kept the run across the seam in a second pass of the run loop
         // inside its line (x86 `rolling10` 48,319 instructions per cycle,
@@ -342,6 +342,81 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
                 update.updated += scan.fuse_span(
                     cells,
                     (begin, end, run_stride as u32),
+                    scan.at(line, at),
+                    &clamp,
+                );
+                at += last_slot - slot + 1;
+                if !RING || at > b {
+                    break;
+                }
+                slot = 0;
+            }
+        }
+    } else if FIXED_GRID_COPY {
+        // The microcontrollers with a fixed grid's copy (Cortex-M4F, RISC-V):
+        // the loop as it was before the counted runs, whose line-loop changes
+        // (a half-open range, the unsigned on-map test, no `begin > end`
+        // test) took the Cortex-M4F script's rig cycle from 37,729 to
+        // 42,452 instructions (`bash .ci/firmware`).
+        // Hosts and ARMv7-M. A rolling window there is scanned by
+        // `apply_axis_ring`, so with `RING` this copy is not reached; it
+        // kept the run across the seam in a second pass of the run loop
+        // inside its line (x86 `rolling10` 48,319 instructions per cycle,
+        // `apply_axis_ring` 48,125 in the same build). The fixed grid's
+        // copy is left as it was.
+        for line in first..=last {
+            let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+                continue;
+            };
+            let (a, b) = if line >= line_lo && line < line_end {
+                (lo.max(run_lo), hi.min(run_last))
+            } else {
+                (hi + 1, hi)
+            };
+            // Off-map parts of the line: counted by their length, not walked.
+            // `lo..=hi` lies within `slack` cells of the map, so no sum
+            // overflows.
+            if lo < a || hi > b {
+                let on_map = if a <= b { b - a + 1 } else { 0 };
+                update.off_map += (hi - lo + 1 - on_map) as usize;
+            }
+            if a > b {
+                continue;
+            }
+            // On the map: the line and the run's cells are in the map; their
+            // slots in the buffer's ring are one addition and a wrap away.
+            let pl = if RING {
+                wrap_slot(line + line_shift, line_len)
+            } else {
+                line
+            };
+            let row = (pl as usize).wrapping_mul(line_stride as usize);
+            let pa = if RING {
+                wrap_slot(a + run_shift, run_len)
+            } else {
+                a
+            };
+            // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+            // (only on a rolling map) the rest starts over at slot 0, in a
+            // second pass of the same loop (one copy of the run loop).
+            let (mut at, mut slot) = (a, pa);
+            loop {
+                let last_slot = if RING {
+                    (slot + (b - at)).min(run_len - 1)
+                } else {
+                    b
+                };
+                let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
+                let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+                let Some(span) = cells.get_mut(begin..=end) else {
+                    break;
+                };
+                // One loop for rows (stride 1) and columns (stride the width): a
+                // second copy for rows saves about 1 % of the instructions and costs
+                // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+                // compiler so, which removes step_by's panic on 0.
+                update.updated += scan.fuse_run(
+                    span.iter_mut().step_by((run_stride as usize).max(1)),
                     scan.at(line, at),
                     &clamp,
                 );
