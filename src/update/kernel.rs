@@ -81,6 +81,55 @@ impl Scan<'_> {
     }
 }
 
+impl Scan<'_> {
+    /// [`Scan::fuse_run`] over the cells `begin, begin + stride, …` up to
+    /// `end` of `cells` (none if `begin > end`, 0 if `end` is past the
+    /// slice), with [`COUNTED_RUNS`] by a counted index:
+    /// with `end` checked once against the slice, the index needs no bounds
+    /// check per cell, and the loop is an add and a compare where the
+    /// slice's `step_by` iterator kept a byte count and a shift.
+    #[inline(always)]
+    pub(super) fn fuse_span<C: Cell>(
+        &self,
+        cells: &mut [C],
+        (begin, end, stride): (usize, usize, u32),
+        start: (i32, i32),
+        clamp: &Clamp,
+    ) -> usize {
+        if !COUNTED_RUNS {
+            let Some(span) = cells.get_mut(begin..=end) else {
+                return 0;
+            };
+            // The stride is at least 1; max(1) tells the compiler so, which
+            // removes step_by's panic on 0.
+            return self.fuse_run(
+                span.iter_mut().step_by((stride as usize).max(1)),
+                start,
+                clamp,
+            );
+        }
+        if end >= cells.len() {
+            return 0;
+        }
+        let t = &self.table;
+        let floors = (t.free_floor, t.occupied_floor);
+        let mut w = self.walk(start);
+        let mut updated = 0;
+        let mut k = begin;
+        while k <= end {
+            let (o0, d2) = self.step(&mut w);
+            if let Some(cell) = cells.get_mut(k)
+                && fuse_cell::<C, SKIP_BOUND_CELLS>(cell, o0, d2, &self.bands, floors, clamp)
+            {
+                updated += 1;
+            }
+            // `k <= end < len <= isize::MAX` and `stride < 2^32`: no wrap.
+            k += stride as usize;
+        }
+        updated
+    }
+}
+
 /// Eq. 2, 3 and 5 for one cell whose pattern entry is `o0` at `Dc² = d2`
 /// (fixed point), with the trust floors `(free, occupied)`; whether the
 /// reading carries evidence there.
@@ -226,7 +275,89 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     let (line_end, run_last) = (line_lo + line_len, run_lo + run_len - 1);
     let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
 
-    if FIXED_GRID_COPY {
+    if FIXED_GRID_COPY && COUNTED_RUNS {
+        // Hosts. A rolling window there is scanned by
+        // `apply_axis_ring`, so with `RING` this copy is not reached; it
+        // kept the run across the seam in a second pass of the run loop
+        // inside its line (x86 `rolling10` 48,319 instructions per cycle,
+        // `apply_axis_ring` 48,125 in the same build). The fixed grid's
+        // copy is left as it was.
+        // `last` is within `slack` lines of the map (`Scan::new`), far below
+        // `i32::MAX`: a half-open range, whose loop is an add and a compare
+        // where `first..=last` kept an exhausted flag.
+        for line in first..last + 1 {
+            let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+                continue;
+            };
+            // On a fixed grid (`line_lo` 0) the line is on the map when it
+            // is below `line_len` as unsigned: one compare.
+            let on_map = if RING {
+                line >= line_lo && line < line_end
+            } else {
+                (line as u32) < (line_len as u32)
+            };
+            let (a, b) = if on_map {
+                (lo.max(run_lo), hi.min(run_last))
+            } else {
+                (hi + 1, hi)
+            };
+            // Off-map parts of the line: counted by their length, not walked.
+            // `lo..=hi` lies within `slack` cells of the map, so no sum
+            // overflows.
+            if lo < a || hi > b {
+                let on_map = if a <= b { b - a + 1 } else { 0 };
+                update.off_map += (hi - lo + 1 - on_map) as usize;
+            }
+            if a > b {
+                continue;
+            }
+            // On the map: the line and the run's cells are in the map; their
+            // slots in the buffer's ring are one addition and a wrap away.
+            let pl = if RING {
+                wrap_slot(line + line_shift, line_len)
+            } else {
+                line
+            };
+            let row = (pl as usize).wrapping_mul(line_stride as usize);
+            let pa = if RING {
+                wrap_slot(a + run_shift, run_len)
+            } else {
+                a
+            };
+            // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+            // (only on a rolling map) the rest starts over at slot 0, in a
+            // second pass of the same loop (one copy of the run loop).
+            let (mut at, mut slot) = (a, pa);
+            loop {
+                let last_slot = if RING {
+                    (slot + (b - at)).min(run_len - 1)
+                } else {
+                    b
+                };
+                let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
+                let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+                // One loop for rows (stride 1) and columns (stride the width): a
+                // second copy for rows saves about 1 % of the instructions and costs
+                // 0.7–1 KB of flash.
+                update.updated += scan.fuse_span(
+                    cells,
+                    (begin, end, run_stride as u32),
+                    scan.at(line, at),
+                    &clamp,
+                );
+                at += last_slot - slot + 1;
+                if !RING || at > b {
+                    break;
+                }
+                slot = 0;
+            }
+        }
+    } else if FIXED_GRID_COPY {
+        // The microcontrollers with a fixed grid's copy (Cortex-M4F, RISC-V):
+        // the loop as it was before the counted runs, whose line-loop changes
+        // (a half-open range, the unsigned on-map test, no `begin > end`
+        // test) took the Cortex-M4F script's rig cycle from 37,729 to
+        // 42,452 instructions (`bash .ci/firmware`).
         // Hosts and ARMv7-M. A rolling window there is scanned by
         // `apply_axis_ring`, so with `RING` this copy is not reached; it
         // kept the run across the seam in a second pass of the run loop
