@@ -632,11 +632,12 @@ fn ring_span<C: Cell>(
     let run_stride = scan.run.stride as usize;
     let begin = row.wrapping_add((a.wrapping_add(rs) as usize).wrapping_mul(run_stride));
     let end = row.wrapping_add((b.wrapping_add(rs) as usize).wrapping_mul(run_stride));
-    let Some(span) = cells.get_mut(begin..=end) else {
-        return 0;
-    };
-    scan.fuse_run(
-        span.iter_mut().step_by(run_stride.max(1)),
+    // `Scan::fuse_span`, as the fixed grid's runs: a counted index where
+    // `COUNTED_RUNS`, the span's `step_by` elsewhere; a span past the
+    // buffer (never, for cells on the window) or empty fuses nothing.
+    scan.fuse_span(
+        cells,
+        (begin, end, scan.run.stride as u32),
         scan.at(line, a),
         clamp,
     )
