@@ -5,6 +5,7 @@
 //! no division and no square root.
 
 use super::*;
+use crate::bayes::SOFT_FLOAT;
 
 /// A half-plane `nx·dx + ny·dy + off >= 0` in offsets `(dx, dy)` from the
 /// sensor along the scan's (run, line) axes, with `1/nx` for cutting a run
@@ -106,6 +107,18 @@ impl Lin {
     #[inline(always)]
     pub(super) fn at(&self, lf: f32) -> f32 {
         self.c0 + mul(lf, self.c1)
+    }
+
+    /// The value on line `line` (`lf`) as far as the run bounds look at
+    /// it ([`InOrder::range_at`]): on a core without an FPU
+    /// ([`SOFT_FLOAT`]) [`soft_at`]; elsewhere [`Lin::at`].
+    #[inline(always)]
+    pub(super) fn bound_at(&self, line: i32, lf: f32) -> f32 {
+        if SOFT_FLOAT {
+            soft_at(self, line)
+        } else {
+            self.at(lf)
+        }
     }
 
     /// For a half-plane parallel to the runs ([`Side::Whole`]): whether
@@ -312,6 +325,92 @@ impl Sorted {
             fmin(fmin(u0.at(lf), u1.at(lf)), u2.at(lf)),
         ))
     }
+
+    /// [`Sorted::range`] on line `line` (`lf`), as [`Scan::run_range`]
+    /// takes it.
+    #[inline(always)]
+    pub(super) fn range_at(&self, _: i32, lf: f32) -> Option<(f32, f32)> {
+        self.range(lf)
+    }
+}
+
+/// [`Lin::at`] for the run bounds on a core without an FPU: where
+/// [`open_floor`] tells that the value lies strictly between the integers
+/// `k` and `k + 1`, `k + ½` ([`half_above`]) instead, with a few integer
+/// instructions instead of a soft-float multiply and add (about 200
+/// instructions on a Cortex-M0). The run bounds only round the values to
+/// integers, compare them with each other and with 0, and take the
+/// largest or smallest ([`InOrder::range_at`], [`Scan::run_range`]), so
+/// the runs come out the same: the floor and ceiling of `k + ½` are those
+/// of the value, its sign too, and a maximum or minimum rounds as its
+/// largest or smallest operand does (rounding is monotonic); an interval
+/// that the stand-ins no longer show empty rounds to `first > last`, no
+/// run. Tested line by line against the `f32` form. Out of line: one copy
+/// for the four cuts. (Deciding the whole line in here, with the rounding
+/// and the clamps, took the Cortex-M0 footprint firmware's rig cycle stack
+/// from 492 to 596–732 bytes, over its 512-byte goal: LLVM then gave the
+/// line loop a larger frame.)
+#[inline(never)]
+// Used on cores without an FPU and in the tests.
+#[cfg_attr(not(test), allow(dead_code))]
+pub(super) fn soft_at(lin: &Lin, line: i32) -> f32 {
+    match open_floor(lin, line) {
+        Some(k) => half_above(k),
+        None => lin.at(line as f32),
+    }
+}
+
+/// `k + ½` for `|k| < 2^22`, exactly: the odd `2k + 1` converted (exact
+/// below 2^24) and halved by its exponent (it is at least 1 in magnitude,
+/// so normal).
+#[inline(always)]
+pub(super) fn half_above(k: i32) -> f32 {
+    f32::from_bits(((2 * k + 1) as f32).to_bits() - (1 << 23))
+}
+
+/// Fractional bits of [`open_floor`]'s fixed point.
+const OPEN_FRAC: u32 = 16;
+
+/// The integer `k` with `lin`'s `f32` value on line `line`, `r =
+/// RN(c0 + RN(line·c1))` (as [`Lin::at`] rounds it), strictly between `k`
+/// and `k + 1`, when integer arithmetic on the bits of `c0` and `c1` can
+/// tell; `None` when it cannot (the value is within about `2⁻¹²` of an
+/// integer, or `|line| >= 2^8`, `|c0| >= 2^13` or `|c1| >= 2^5`, or either
+/// is not finite).
+///
+/// `|line|·m1` (the 24-bit mantissa of `c1`) is exact in `u32`; it and
+/// `c0` are shifted to 16 fractional bits, each truncated by less than one
+/// unit, and summed to `x`. Both roundings of the `f32` form are within
+/// `2⁻²⁴` of their result, so `|r − (c0 + line·c1)| <= 2⁻²³·(|line·c1| +
+/// |c0|)·(1 + 2⁻²⁴)`, less than `(a0 + p) >> 22` plus 2 units (`a0`, `p`
+/// the magnitudes in units); with the two truncations, `r·2¹⁶` lies
+/// strictly within `M = ((a0 + p) >> 22) + 4` units of `x`. If `x − M`
+/// and `x + M` have the same floor `k` in cells, `k < r < k + 1`.
+/// Magnitudes stay below `2^30` units: no sum overflows.
+#[inline(always)]
+pub(super) fn open_floor(lin: &Lin, line: i32) -> Option<i32> {
+    let (b0, b1) = (lin.c0.to_bits(), lin.c1.to_bits());
+    let (e0, e1) = ((b0 >> 23) & 0xff, (b1 >> 23) & 0xff);
+    let l = line.unsigned_abs();
+    if (l > 255) | (e0 > 127 + 12) | (e1 > 127 + 4) {
+        return None;
+    }
+    // A value m·2^(e − 150) in units of 2^-16 is m·2^(e − 134): right
+    // shifts only (e0 <= 139 and m0·2^7 < 2^31; zero and subnormal
+    // values, e = 0, come out below a unit).
+    let mantissa = |b: u32| (b & 0x7f_ffff) | 0x80_0000;
+    // A shift of 31 for the rest leaves 0 or 1 where the value is below 1
+    // unit: still less than a unit off.
+    let a0 = (mantissa(b0) << 7) >> (141 - e0).min(31);
+    // l < 2^8 and m1 < 2^24: exact; e1 <= 131.
+    let p = (l * mantissa(b1)) >> (134 - e1).min(31);
+    let margin = ((a0 + p) >> 22) + 4;
+    // The signs as masks: −1 for negative, 0 otherwise.
+    let (s0, s1) = ((b0 as i32) >> 31, ((b1 ^ line as u32) as i32) >> 31);
+    let x = ((a0 as i32 ^ s0) - s0) + ((p as i32 ^ s1) - s1);
+    let m = margin as i32;
+    let k = (x - m) >> OPEN_FRAC;
+    (k == (x + m) >> OPEN_FRAC).then_some(k)
 }
 
 /// The scan's run bounds on microcontrollers and cores without an FPU: the
@@ -369,6 +468,26 @@ impl InOrder {
         }
         Some((lo, hi))
     }
+
+    /// [`InOrder::range`] as [`Scan::run_range`] takes it, on line `line`
+    /// (`lf`): each cut's value by [`Lin::bound_at`], which on a core
+    /// without an FPU may be a stand-in that rounds as the value does (so
+    /// the interval's ends round as the `f32` ones). No test of `lo > hi`
+    /// (see [`Sorted::range`]): an empty interval rounds to `first > last`,
+    /// no run.
+    #[inline(always)]
+    pub(super) fn range_at(&self, line: i32, lf: f32) -> Option<(f32, f32)> {
+        let (mut lo, mut hi) = (-UNBOUNDED, UNBOUNDED);
+        // Each cut by a constant index (see `InOrder::range`).
+        if !(narrow_at(line, &self.cuts[0], lf, &mut lo, &mut hi)
+            && narrow_at(line, &self.cuts[1], lf, &mut lo, &mut hi)
+            && narrow_at(line, &self.cuts[2], lf, &mut lo, &mut hi)
+            && narrow_at(line, &self.cuts[3], lf, &mut lo, &mut hi))
+        {
+            return None;
+        }
+        Some((lo, hi))
+    }
 }
 
 /// Narrow the run interval `[lo, hi]` by `cut` on line `lf`; `false` if
@@ -379,6 +498,25 @@ pub(super) fn narrow((side, lin): &(Side, Lin), lf: f32, lo: &mut f32, hi: &mut 
         Side::Lower => *lo = fmax(*lo, lin.at(lf)),
         Side::Upper => *hi = fmin(*hi, lin.at(lf)),
         Side::Whole => return lin.holds(lf),
+    }
+    true
+}
+
+/// [`narrow`] with each cut's value by [`Lin::bound_at`].
+#[inline(always)]
+// Used by the in-order bounds, on their targets and in the tests.
+#[cfg_attr(not(test), allow(dead_code))]
+pub(super) fn narrow_at(
+    line: i32,
+    (side, lin): &(Side, Lin),
+    lf: f32,
+    lo: &mut f32,
+    hi: &mut f32,
+) -> bool {
+    match side {
+        Side::Lower => *lo = fmax(*lo, lin.bound_at(line, lf)),
+        Side::Upper => *hi = fmin(*hi, lin.bound_at(line, lf)),
+        Side::Whole => return le(0.0, lin.bound_at(line, lf)),
     }
     true
 }
@@ -494,4 +632,154 @@ pub(super) fn sector_y_extent(radius: f32, axis: (f32, f32), half: (f32, f32)) -
         lo = -radius;
     }
     (lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// xorshift64: a deterministic stream.
+    fn stream(mut s: u64) -> impl Iterator<Item = u64> {
+        core::iter::repeat_with(move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        })
+    }
+
+    #[test]
+    fn half_above_is_k_and_a_half() {
+        for k in -(1 << 14)..(1 << 14) {
+            assert_eq!(half_above(k).to_bits(), (k as f32 + 0.5).to_bits(), "{k}");
+        }
+    }
+
+    /// [`soft_at`]'s value rounds as [`Lin::at`]'s does (floor, ceiling,
+    /// and the sign test of a cut parallel to the runs), over random cuts
+    /// of every magnitude class the fast path takes and beyond, values
+    /// exactly on and next to integers, and every line in `-300..=300`;
+    /// and the fixed point decides almost every line.
+    #[test]
+    fn soft_values_round_as_the_f32_values() {
+        let mut rng = stream(0x9e37_79b9_7f4a_7c15);
+        let mut next = move || rng.next().unwrap_or(0);
+        let (mut decided, mut all) = (0u64, 0u64);
+        let check = |lin: Lin, decided: &mut u64, all: &mut u64| {
+            for line in -300..=300 {
+                let exact = lin.at(line as f32);
+                let soft = soft_at(&lin, line);
+                *all += 1;
+                if let Some(k) = open_floor(&lin, line) {
+                    *decided += 1;
+                    assert!(
+                        (k as f32) < exact && exact < (k + 1) as f32,
+                        "{lin:?} line {line}: {exact} not in ({k}, {})",
+                        k + 1
+                    );
+                }
+                assert_eq!(
+                    floor_index(soft, -1_000_000, 1_000_000),
+                    floor_index(exact, -1_000_000, 1_000_000),
+                    "floor {lin:?} line {line}"
+                );
+                assert_eq!(
+                    ceil_index(soft, -1_000_000, 1_000_000),
+                    ceil_index(exact, -1_000_000, 1_000_000),
+                    "ceil {lin:?} line {line}"
+                );
+                assert_eq!(le(0.0, soft), le(0.0, exact), "sign {lin:?} line {line}");
+            }
+        };
+        for n in 0..20_000 {
+            let (a, b) = (next(), next());
+            let unit = |x: u64| (x >> 40) as f32 / (1u64 << 24) as f32;
+            let (c0, c1) = match n % 5 {
+                // Run cells and slopes as scans make them.
+                0 => (400.0 * unit(a) - 200.0, 8.0 * unit(b) - 4.0),
+                // Integers and half-integers, steps of simple fractions.
+                1 => (
+                    ((a % 401) as f32 - 200.0) * 0.5,
+                    ((b % 65) as f32 - 32.0) / 16.0,
+                ),
+                // Zero slope, and tiny ones.
+                2 => (
+                    (a % 200) as f32 - 100.0 + unit(b),
+                    if b % 2 == 0 { 0.0 } else { unit(a) * 1e-6 },
+                ),
+                // Magnitudes around the fast path's limits and beyond.
+                3 => (
+                    (unit(a) - 0.5) * 2.0 * (1u32 << (a % 16)) as f32,
+                    (unit(b) - 0.5) * 2.0 * (1u32 << (b % 8)) as f32,
+                ),
+                // Any bits.
+                _ => (f32::from_bits(a as u32), f32::from_bits(b as u32)),
+            };
+            check(Lin { c0, c1 }, &mut decided, &mut all);
+        }
+        // Values next to an integer on some line: c0 a few ulps off an
+        // integer, or c0 + l·c1 landing on one.
+        for n in 0..2_000 {
+            let (a, b) = (next(), next());
+            let base = (a % 300) as f32 - 150.0;
+            let ulps = (b % 9) as i32 - 4;
+            let c0 = f32::from_bits((base.to_bits() as i32 + ulps) as u32);
+            let c1 = [0.0, 0.25, -0.5, 0.1, 1.0 / 3.0][n % 5];
+            check(Lin { c0, c1 }, &mut decided, &mut all);
+        }
+        assert!(decided * 100 > all * 60, "{decided} of {all} decided");
+    }
+
+    /// The in-order bounds' runs by [`InOrder::range_at`] are those of
+    /// [`InOrder::range`] once rounded as [`Scan::run_range`] rounds them,
+    /// for random cuts of each side, and with every cut's value by
+    /// [`soft_at`] (what a core without an FPU takes) too.
+    #[test]
+    fn runs_are_the_same_with_soft_values() {
+        let mut rng = stream(0x2545_f491_4f6c_dd1d);
+        let mut next = move || rng.next().unwrap_or(0);
+        let round = |r: Option<(f32, f32)>| {
+            let (lo, hi) = r?;
+            let (first, last) = (ceil_index(lo, -150, 151), floor_index(hi, -151, 150));
+            (first <= last).then_some((first, last))
+        };
+        let sides = [Side::Lower, Side::Upper, Side::Whole];
+        for _ in 0..20_000 {
+            let cuts: [(Side, Lin); 4] = core::array::from_fn(|_| {
+                let (a, b) = (next(), next());
+                let side = sides[(a % 7).min(2) as usize % 3];
+                let unit = |x: u64| (x >> 40) as f32 / (1u64 << 24) as f32;
+                let lin = Lin {
+                    c0: 300.0 * unit(a) - 150.0,
+                    c1: if b % 4 == 0 { 0.0 } else { 6.0 * unit(b) - 3.0 },
+                };
+                (side, lin)
+            });
+            let in_order = InOrder { cuts };
+            for line in -120..=120 {
+                let lf = line as f32;
+                let want = round(in_order.range(lf));
+                assert_eq!(round(in_order.range_at(line, lf)), want, "{cuts:?} {line}");
+                // The soft values, as narrow_at takes them on such a core.
+                let (mut lo, mut hi) = (-UNBOUNDED, UNBOUNDED);
+                let mut kept = true;
+                for (side, lin) in &cuts {
+                    let v = soft_at(lin, line);
+                    match side {
+                        Side::Lower => lo = fmax(lo, v),
+                        Side::Upper => hi = fmin(hi, v),
+                        Side::Whole => kept &= le(0.0, v),
+                    }
+                }
+                let soft = round(kept.then_some((lo, hi)));
+                assert_eq!(soft, want, "soft {cuts:?} {line}");
+                let mut lo2 = -UNBOUNDED;
+                let mut hi2 = UNBOUNDED;
+                let kept2 = cuts
+                    .iter()
+                    .all(|c| narrow_at(line, c, lf, &mut lo2, &mut hi2));
+                assert_eq!(round(kept2.then_some((lo2, hi2))), want, "{cuts:?} {line}");
+            }
+        }
+    }
 }

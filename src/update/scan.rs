@@ -289,7 +289,10 @@ impl<'p> Scan<'p> {
         // Lines and cells beyond this many cells from the map are never
         // visited, which bounds the work for a sensor mounted far off a robot
         // at the edge (ranges beyond them come out empty).
-        let slack = fmin((support + margin) / cs + 2.0, 1.0e7) as i32;
+        // The quotient is at least 2, so its floor is the truncation an
+        // `as` cast takes, from the bits (the cast is four soft-float
+        // calls on the Cortex-M0).
+        let slack = floor_index(fmin((support + margin) / cs + 2.0, 1.0e7), 0, 10_000_000);
         let table = pattern.table();
         // No closures here: LLVM outlines them, and their frames (and the
         // soft-float calls below them) add to the deepest stack.
@@ -489,7 +492,7 @@ impl<'p> Scan<'p> {
     /// global index 0, or `run_lo` with `RING`).
     #[inline(always)]
     pub(super) fn run_range<const RING: bool>(&self, line: i32, run_lo: i32) -> Option<(i32, i32)> {
-        let (lo, hi) = self.cuts.range(line as f32)?;
+        let (lo, hi) = self.cuts.range_at(line, line as f32)?;
         let (len, at) = (self.run.len, if RING { run_lo } else { 0 });
         let first = ceil_index(lo, at - self.slack, at + len + self.slack + 1);
         let last = floor_index(hi, at - self.slack - 1, at + len + self.slack);
