@@ -574,9 +574,12 @@ pub(super) fn bounds(
     rot: (f32, f32),
 ) -> [HalfPlane; 4] {
     let (hs, hc) = half;
+    // `mirror` is ±1: `mirror·hc` is `hc` or `−hc`, exactly, without a
+    // multiply (two soft-float calls on a core without an FPU).
+    let mhc = if mirror < 0.0 { -hc } else { hc };
     let edges = [
-        HalfPlane::new((hs, mirror * hc), t, rot),
-        HalfPlane::new((hs, -mirror * hc), t, rot),
+        HalfPlane::new((hs, mhc), t, rot),
+        HalfPlane::new((hs, -mhc), t, rot),
     ];
     if hc >= TANGENT_COS {
         [

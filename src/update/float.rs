@@ -158,6 +158,74 @@ fn wide_mul_halves(a: i32, b: i32) -> i64 {
     }
 }
 
+/// [`crate::pattern::Table::fixed_point`] of `x` for a table of scale
+/// `scale` (metres to fixed-point units: the product rounded half away
+/// from zero, saturated at `±2^29`, NaN at `−2^29`), bit for bit, for the
+/// scan's set-up: on a core without an FPU ([`SOFT_FLOAT`]) the rounding
+/// from the product's bits ([`half_away_bits`]) instead of five soft-float
+/// comparisons, an addition and a conversion (about 300 instructions a
+/// call on the Cortex-M0, six calls a reading); elsewhere the table's.
+#[inline(always)]
+pub(super) fn fixed_point(table: &crate::pattern::Table<'_>, x: f32) -> i32 {
+    if SOFT_FLOAT {
+        half_away_bits(crate::bayes::mul(x, table.scale).to_bits())
+    } else {
+        table.fixed_point(x)
+    }
+}
+
+/// The table's rounding of a product `y` (its bits): `y` clamped into
+/// `[−2^29, 2^29]` (NaN to `−2^29`), then `(y ± 0.5) as i32` with the
+/// `f32` addition's round to nearest even, from the exponent and
+/// mantissa. Out of line: one copy for the six calls.
+#[inline(never)]
+fn half_away_bits(b: u32) -> i32 {
+    const LIMIT: i32 = 1 << 29;
+    let a = b & 0x7fff_ffff;
+    if a > 0x7f80_0000 {
+        return -LIMIT;
+    }
+    // 2^29 and beyond (infinities too) saturate: 2^29 ± 0.5 rounds back.
+    if a >= 0x4e00_0000 {
+        return if b >> 31 != 0 { -LIMIT } else { LIMIT };
+    }
+    let e = (a >> 23) as i32;
+    let m = (a & 0x7f_ffff) | 0x80_0000;
+    // |y| = m·2^q.
+    let q = e - 150;
+    let n = if e == 0 || q < -26 {
+        // |y| < 2^-2 (or zero, or subnormal): |y| + 0.5 rounds below 1.
+        0
+    } else if q >= 0 {
+        // An integer of at least 2^23: + 0.5 is a tie to even (ulp 1) or
+        // rounds back (ulp 2 and more).
+        let a = m << q;
+        if q == 0 { a + (a & 1) } else { a }
+    } else {
+        // |y| + 0.5 = t·2^q exactly, t = m + 2^(−1−q) < 2^26, rounded to
+        // 24 significant bits (to nearest, ties to even), then floored.
+        let t = m + (1 << (-1 - q));
+        let shift = if t >= 1 << 25 {
+            2
+        } else if t >= 1 << 24 {
+            1
+        } else {
+            0
+        };
+        let t = if shift == 0 {
+            t
+        } else {
+            let (kept, rest, half) = (t >> shift, t & ((1 << shift) - 1), 1 << (shift - 1));
+            let up = rest > half || (rest == half && kept & 1 == 1);
+            (kept + u32::from(up)) << shift
+        };
+        t >> -q
+    };
+    // n <= 2^29: exact. `y < 0` (not −0) takes −0.5.
+    let n = n as i32;
+    if b >> 31 != 0 && a != 0 { -n } else { n }
+}
+
 /// `ceil(f)` as an integer, clamped like [`floor_index`] but with NaN
 /// becoming `hi`, so that a NaN range `ceil_index..=floor_index` is empty.
 #[inline(always)]
@@ -290,6 +358,71 @@ mod tests {
                 "{a} * {b}"
             );
             assert_eq!(wide_mul(a, b), i64::from(a) * i64::from(b));
+        }
+    }
+
+    /// The table's fixed-point rounding, as `pattern::to_fixed_point`
+    /// writes it in `f32`.
+    fn half_away_f32(y: f32) -> i32 {
+        const L: f32 = 536_870_912.0;
+        let y = if y > -L { y } else { -L };
+        let y = if y < L { y } else { L };
+        (y + if y < 0.0 { -0.5 } else { 0.5 }) as i32
+    }
+
+    #[test]
+    fn fixed_point_rounding_is_the_f32_one() {
+        let check = |y: f32| {
+            assert_eq!(
+                half_away_bits(y.to_bits()),
+                half_away_f32(y),
+                "{y:e} ({:#x})",
+                y.to_bits()
+            );
+        };
+        for y in values() {
+            check(y);
+            check(y * 1e-3);
+            check(y * 64.0);
+        }
+        // Every half-integer and its neighbours up to 2^25, every binade's
+        // edges, and values next to k ± 0.5.
+        for k in 0..(1u32 << 25) {
+            if k % 7 == 0 || !((1 << 12)..=(1 << 25) - (1 << 12)).contains(&k) {
+                let h = k as f32 + 0.5;
+                for d in [-2i32, -1, 0, 1, 2] {
+                    let v = f32::from_bits((h.to_bits() as i32 + d) as u32);
+                    check(v);
+                    check(-v);
+                }
+            }
+        }
+        for e in 0..255u32 {
+            for m in [
+                0u32, 1, 2, 0x3f_ffff, 0x40_0000, 0x40_0001, 0x7f_fffe, 0x7f_ffff,
+            ] {
+                let v = f32::from_bits((e << 23) | m);
+                check(v);
+                check(-v);
+            }
+        }
+    }
+
+    /// [`fixed_point`] is the table's, on a real pattern's table.
+    #[test]
+    fn fixed_points_are_the_tables() {
+        extern crate std;
+        use crate::{FieldOfView, Pattern, pattern::AsPattern};
+        let p: std::boxed::Box<Pattern<8000>> =
+            std::boxed::Box::new(Pattern::new(&FieldOfView::POLAROID_6500, 0.1, 1).unwrap());
+        let pr = p.pattern_ref();
+        let t = pr.table();
+        for x in values() {
+            assert_eq!(
+                half_away_bits(crate::bayes::mul(x, t.scale).to_bits()),
+                t.fixed_point(x),
+                "{x:e}"
+            );
         }
     }
 

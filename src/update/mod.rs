@@ -97,7 +97,7 @@ mod target;
 mod tests;
 
 use bounds::*;
-use float::{ceil_index, floor_index, fmax, fmin, gt, le, wide_mul};
+use float::{ceil_index, fixed_point, floor_index, fmax, fmin, gt, le, wide_mul};
 use kernel::*;
 use lattice::*;
 pub(crate) use onepass::{CellSet, collect_beam, fuse_collected};

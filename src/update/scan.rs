@@ -50,7 +50,7 @@ impl Axis {
                 lo - slack - len,
                 lo.wrapping_add(len + slack),
             ),
-            step: (table.fixed_point(step.0), table.fixed_point(step.1)),
+            step: (fixed_point(table, step.0), fixed_point(table, step.1)),
         }
     }
 }
@@ -251,8 +251,8 @@ pub(super) fn grid_axes<const RING: bool>(
     let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
     let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
     let anchor = (
-        table.fixed_point(dx * cos + dy * sin),
-        table.fixed_point(-dx * sin + dy * cos),
+        fixed_point(table, dx * cos + dy * sin),
+        fixed_point(table, -dx * sin + dy * cos),
     );
     (x, y, anchor)
 }
