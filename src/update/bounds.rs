@@ -574,9 +574,15 @@ pub(super) fn bounds(
     rot: (f32, f32),
 ) -> [HalfPlane; 4] {
     let (hs, hc) = half;
-    // `mirror` is ±1: `mirror·hc` is `hc` or `−hc`, exactly, without a
-    // multiply (two soft-float calls on a core without an FPU).
-    let mhc = if mirror < 0.0 { -hc } else { hc };
+    // `mirror` is ±1: `mirror·hc` is `hc` or `−hc`, exactly; on a core
+    // without an FPU by select, not a soft-float multiply.
+    let mhc = if !SOFT_FLOAT {
+        mirror * hc
+    } else if mirror < 0.0 {
+        -hc
+    } else {
+        hc
+    };
     let edges = [
         HalfPlane::new((hs, mhc), t, rot),
         HalfPlane::new((hs, -mhc), t, rot),

@@ -4,6 +4,7 @@
 //! once per reading, then each line's run of cells is `Scan::run_range`.
 
 use super::*;
+use crate::bayes::SOFT_FLOAT;
 
 /// One axis of the scan: the grid's x (columns) or y (rows), as seen by a
 /// scan that walks runs of cells along one axis and lines along the other.
@@ -289,10 +290,15 @@ impl<'p> Scan<'p> {
         // Lines and cells beyond this many cells from the map are never
         // visited, which bounds the work for a sensor mounted far off a robot
         // at the edge (ranges beyond them come out empty).
-        // The quotient is at least 2, so its floor is the truncation an
-        // `as` cast takes, from the bits (the cast is four soft-float
-        // calls on the Cortex-M0).
-        let slack = floor_index(fmin((support + margin) / cs + 2.0, 1.0e7), 0, 10_000_000);
+        // The quotient is at least 2, so on a core without an FPU its floor
+        // from the bits is the truncation an `as` cast takes (the cast is
+        // four soft-float calls on the Cortex-M0).
+        let cells = fmin((support + margin) / cs + 2.0, 1.0e7);
+        let slack = if SOFT_FLOAT {
+            floor_index(cells, 0, 10_000_000)
+        } else {
+            cells as i32
+        };
         let table = pattern.table();
         // No closures here: LLVM outlines them, and their frames (and the
         // soft-float calls below them) add to the deepest stack.
