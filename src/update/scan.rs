@@ -4,6 +4,7 @@
 //! once per reading, then each line's run of cells is `Scan::run_range`.
 
 use super::*;
+use crate::bayes::SOFT_FLOAT;
 
 /// One axis of the scan: the grid's x (columns) or y (rows), as seen by a
 /// scan that walks runs of cells along one axis and lines along the other.
@@ -50,7 +51,7 @@ impl Axis {
                 lo - slack - len,
                 lo.wrapping_add(len + slack),
             ),
-            step: (table.fixed_point(step.0), table.fixed_point(step.1)),
+            step: (fixed_point(table, step.0), fixed_point(table, step.1)),
         }
     }
 }
@@ -251,8 +252,8 @@ pub(super) fn grid_axes<const RING: bool>(
     let dx = x0 + (x.at_sensor as f32 + 0.5) * cs - sensor.x;
     let dy = y0 + (y.at_sensor as f32 + 0.5) * cs - sensor.y;
     let anchor = (
-        table.fixed_point(dx * cos + dy * sin),
-        table.fixed_point(-dx * sin + dy * cos),
+        fixed_point(table, dx * cos + dy * sin),
+        fixed_point(table, -dx * sin + dy * cos),
     );
     (x, y, anchor)
 }
@@ -289,7 +290,15 @@ impl<'p> Scan<'p> {
         // Lines and cells beyond this many cells from the map are never
         // visited, which bounds the work for a sensor mounted far off a robot
         // at the edge (ranges beyond them come out empty).
-        let slack = fmin((support + margin) / cs + 2.0, 1.0e7) as i32;
+        // The quotient is at least 2, so on a core without an FPU its floor
+        // from the bits is the truncation an `as` cast takes (the cast is
+        // four soft-float calls on the Cortex-M0).
+        let cells = fmin((support + margin) / cs + 2.0, 1.0e7);
+        let slack = if SOFT_FLOAT {
+            floor_index(cells, 0, 10_000_000)
+        } else {
+            cells as i32
+        };
         let table = pattern.table();
         // No closures here: LLVM outlines them, and their frames (and the
         // soft-float calls below them) add to the deepest stack.
@@ -489,7 +498,7 @@ impl<'p> Scan<'p> {
     /// global index 0, or `run_lo` with `RING`).
     #[inline(always)]
     pub(super) fn run_range<const RING: bool>(&self, line: i32, run_lo: i32) -> Option<(i32, i32)> {
-        let (lo, hi) = self.cuts.range(line as f32)?;
+        let (lo, hi) = self.cuts.range_at(line, line as f32)?;
         let (len, at) = (self.run.len, if RING { run_lo } else { 0 });
         let first = ceil_index(lo, at - self.slack, at + len + self.slack + 1);
         let last = floor_index(hi, at - self.slack - 1, at + len + self.slack);
