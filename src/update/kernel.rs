@@ -589,7 +589,9 @@ fn ring_passes<C: Cell>(
     ];
     for (la, lb, ls) in bands {
         let base = (ls as usize).wrapping_mul(line_stride as usize);
-        for line in la..=lb {
+        // Half-open, as the fixed grid's line loop (`lb` is at most a line
+        // of the window, far below `i32::MAX`).
+        for line in la..lb + 1 {
             let Some((lo, hi)) = scan.run_range::<true>(line, run_lo) else {
                 continue;
             };
