@@ -234,8 +234,8 @@ impl Scan<'_> {
     }
 }
 
-/// [`apply_axis_on`]'s line loop (the host form: a run across a rolling
-/// map's ring seam in a second pass inside its line), collecting.
+/// [`apply_axis_on`]'s line loop ([`axis_lines`], the hosts' form on
+/// every target), collecting.
 #[allow(clippy::too_many_arguments)]
 fn collect_axis<const RING: bool>(
     pattern: &PatternRef<'_>,
@@ -251,65 +251,21 @@ fn collect_axis<const RING: bool>(
         return Ok(update);
     };
     let (scan, first, last) = Scan::new::<RING>(pattern, layout, sensor, rotation, &bands);
-    let (run_len, line_len) = (scan.run.len, scan.line.len);
-    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
-    let along_x = run_stride == 1;
-    let ((run_lo, line_lo), (run_ring, line_ring)) = if RING {
-        (axis_offsets(layout, along_x), ring_offsets(layout, along_x))
-    } else {
-        ((0, 0), (0, 0))
-    };
-    let (line_end, run_last) = (line_lo + line_len, run_lo + run_len - 1);
-    let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
-    let stride = (run_stride as usize).max(1);
-    for line in first..=last {
-        let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
-            continue;
-        };
-        let (a, b) = if line >= line_lo && line < line_end {
-            (lo.max(run_lo), hi.min(run_last))
-        } else {
-            (hi + 1, hi)
-        };
-        if lo < a || hi > b {
-            let on_map = if a <= b { b - a + 1 } else { 0 };
-            update.off_map += (hi - lo + 1 - on_map) as usize;
-        }
-        if a > b {
-            continue;
-        }
-        let pl = if RING {
-            wrap_slot(line + line_shift, line_len)
-        } else {
-            line
-        };
-        let row = (pl as usize).wrapping_mul(line_stride as usize);
-        let pa = if RING {
-            wrap_slot(a + run_shift, run_len)
-        } else {
-            a
-        };
-        let (mut at, mut slot) = (a, pa);
-        loop {
-            let last_slot = if RING {
-                (slot + (b - at)).min(run_len - 1)
-            } else {
-                b
-            };
-            let begin = row.wrapping_add((slot as usize).wrapping_mul(stride));
-            let end = row.wrapping_add((last_slot as usize).wrapping_mul(stride));
-            if begin > end || end >= n_cells {
-                break;
+    let stride = (scan.run.stride as usize).max(1);
+    axis_lines::<RING, Full>(
+        &scan,
+        layout,
+        (first, last),
+        &mut update,
+        |(begin, end, count), start| {
+            // A span past the buffer (never, for cells on the map) adds
+            // nothing.
+            if end >= n_cells {
+                return Ok(());
             }
-            let count = (last_slot - slot + 1) as usize;
-            scan.collect_run((begin, stride, count), scan.at(line, at), set)?;
-            at += last_slot - slot + 1;
-            if !RING || at > b {
-                break;
-            }
-            slot = 0;
-        }
-    }
+            scan.collect_run((begin, stride, count), start, set)
+        },
+    )?;
     Ok(update)
 }
 
@@ -356,12 +312,6 @@ fn collect_lattice<const KNIGHT: bool>(
         scan.collect_run((begin, stride, count), scan.at(line, a), set)?;
     }
     Ok(update)
-}
-
-/// `s mod len` for `s` in `0..2·len` (as the kernel's).
-#[inline(always)]
-fn wrap_slot(s: i32, len: i32) -> i32 {
-    if s >= len { s - len } else { s }
 }
 
 /// Fuse every cell of `set` once, in the order added, with its combined
