@@ -255,29 +255,118 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
     let layout = *grid.layout();
     let clamp = layout.clamp;
     let (scan, first, last) = Scan::new::<RING>(pattern, &layout, sensor, rotation, &bands);
-    if FIXED_GRID_COPY {
-        // Hosts and ARMv7-M. A rolling window there is scanned by
-        // `apply_axis_ring`, so with `RING` this copy is not reached; it
-        // kept the run across the seam in a second pass of the run loop
-        // inside its line (x86 `rolling10` 48,319 instructions per cycle,
-        // `apply_axis_ring` 48,125 in the same build).
-        let cells = grid.cells_mut();
-        let stride = scan.run.stride as u32;
-        let mut updated = 0;
-        // One loop for rows (stride 1) and columns (stride the width): a
-        // second copy for rows saves about 1 % of the instructions and costs
-        // 0.7–1 KB of flash.
+    let (run_len, line_len) = (scan.run.len, scan.line.len);
+    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    // Global index of the map's first cell on each axis, and its ring slot
+    // (all 0 for a fixed grid; see `Layout`).
+    // Runs along x step 1 cell in the buffer; along y, the width (at least
+    // 2 on a rolling map, see `RollingGrid`).
+    let along_x = run_stride == 1;
+    let ((run_lo, line_lo), (run_ring, line_ring)) = if RING {
+        (
+            axis_offsets(&layout, along_x),
+            ring_offsets(&layout, along_x),
+        )
+    } else {
+        ((0, 0), (0, 0))
+    };
+    let cells = grid.cells_mut();
+    // Per reading: the map's global index range on each axis, and the
+    // shift from a global index to its ring slot (before the wrap).
+    let (line_end, run_last) = (line_lo + line_len, run_lo + run_len - 1);
+    let (line_shift, run_shift) = (line_ring - line_lo, run_ring - run_lo);
+
+    if FIXED_GRID_COPY && COUNTED_RUNS {
+        // Hosts. A rolling window there is scanned by `apply_axis_ring`,
+        // so with `RING` this copy is not reached; it kept the run across
+        // the seam in a second pass of the run loop inside its line (x86
+        // `rolling10` 48,319 instructions per cycle, `apply_axis_ring`
+        // 48,125 in the same build). One loop for rows (stride 1) and
+        // columns (stride the width): a second copy for rows saves about
+        // 1 % of the instructions and costs 0.7–1 KB of flash.
+        let stride = run_stride as u32;
         let Ok(()) = axis_lines::<RING, Infallible>(
             &scan,
             &layout,
             (first, last),
             &mut update,
-            |(begin, end, _), start| {
-                updated += scan.fuse_span(cells, (begin, end, stride), start, &clamp);
-                Ok(())
-            },
+            |(begin, end, _), start| Ok(scan.fuse_span(cells, (begin, end, stride), start, &clamp)),
         );
-        update.updated += updated;
+    } else if FIXED_GRID_COPY {
+        // The microcontrollers with a fixed grid's copy (Cortex-M4F, RISC-V):
+        // the loop as it was before the counted runs, whose line-loop changes
+        // (a half-open range, the unsigned on-map test, no `begin > end`
+        // test) took the Cortex-M4F script's rig cycle from 37,729 to
+        // 42,452 instructions (`bash .ci/firmware`).
+        // Hosts and ARMv7-M. A rolling window there is scanned by
+        // `apply_axis_ring`, so with `RING` this copy is not reached; it
+        // kept the run across the seam in a second pass of the run loop
+        // inside its line (x86 `rolling10` 48,319 instructions per cycle,
+        // `apply_axis_ring` 48,125 in the same build). The fixed grid's
+        // copy is left as it was.
+        for line in first..=last {
+            let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+                continue;
+            };
+            let (a, b) = if line >= line_lo && line < line_end {
+                (lo.max(run_lo), hi.min(run_last))
+            } else {
+                (hi + 1, hi)
+            };
+            // Off-map parts of the line: counted by their length, not walked.
+            // `lo..=hi` lies within `slack` cells of the map, so no sum
+            // overflows.
+            if lo < a || hi > b {
+                let on_map = if a <= b { b - a + 1 } else { 0 };
+                update.off_map += (hi - lo + 1 - on_map) as usize;
+            }
+            if a > b {
+                continue;
+            }
+            // On the map: the line and the run's cells are in the map; their
+            // slots in the buffer's ring are one addition and a wrap away.
+            let pl = if RING {
+                wrap_slot(line + line_shift, line_len)
+            } else {
+                line
+            };
+            let row = (pl as usize).wrapping_mul(line_stride as usize);
+            let pa = if RING {
+                wrap_slot(a + run_shift, run_len)
+            } else {
+                a
+            };
+            // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+            // (only on a rolling map) the rest starts over at slot 0, in a
+            // second pass of the same loop (one copy of the run loop).
+            let (mut at, mut slot) = (a, pa);
+            loop {
+                let last_slot = if RING {
+                    (slot + (b - at)).min(run_len - 1)
+                } else {
+                    b
+                };
+                let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
+                let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+                let Some(span) = cells.get_mut(begin..=end) else {
+                    break;
+                };
+                // One loop for rows (stride 1) and columns (stride the width): a
+                // second copy for rows saves about 1 % of the instructions and costs
+                // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+                // compiler so, which removes step_by's panic on 0.
+                update.updated += scan.fuse_run(
+                    span.iter_mut().step_by((run_stride as usize).max(1)),
+                    scan.at(line, at),
+                    &clamp,
+                );
+                at += last_slot - slot + 1;
+                if !RING || at > b {
+                    break;
+                }
+                slot = 0;
+            }
+        }
     } else {
         // ARMv6-M, where fixed grids share this loop: the run across the
         // seam resumed in a second visit of its line.
@@ -286,16 +375,6 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
         // (one value kept through the run loop: a second pass inside the line,
         // which kept three, took the Cortex-M0 footprint's rig cycle from 500
         // to 540 bytes of stack).
-        let f = AxisFrame::new::<RING>(&scan, &layout);
-        let (run_len, line_len, line_stride, run_stride) = (
-            scan.run.len,
-            scan.line.len,
-            scan.line.stride,
-            scan.run.stride,
-        );
-        let (run_lo, line_lo, line_end, run_last) = (f.run_lo, f.line_lo, f.line_end, f.run_last);
-        let (line_shift, run_shift) = (f.line_shift, f.run_shift);
-        let cells = grid.cells_mut();
         let mut line = first;
         // i32::MIN: none (global run indices lie within 2^25 of zero).
         let mut resume = i32::MIN;
@@ -398,106 +477,118 @@ impl AxisFrame {
     }
 }
 
-/// The axis scan's line loop on hosts and ARMv7-M ([`FIXED_GRID_COPY`]),
-/// one source for the fuse ([`apply_axis_on`]) and the once-per-cell
-/// scan's collection (`onepass`): for each line `first..=last`, its run
-/// bounds, the run's off-map cells counted into `update.off_map` (by their
-/// length, not walked), and each span of the run that is contiguous in the
-/// buffer (two for a run across a rolling map's ring seam) handed to
-/// `span` as `((begin, end, count), start)`: the buffer indices of its
-/// first and last cells, its number of cells and the coordinates of its
-/// first cell. An error of `span` ends the scan.
+/// The axis scan's line loop, one source for the hosts' fuse
+/// ([`apply_axis_on`] with [`COUNTED_RUNS`]) and the once-per-cell scan's
+/// collection (`onepass`, every target): for each line `first..=last`,
+/// its run bounds, the run's off-map cells counted into `update.off_map`
+/// (by their length, not walked), and each span of the run that is
+/// contiguous in the buffer (two for a run across a rolling map's ring
+/// seam) handed to `span` as `((begin, end, count), start)`: the buffer
+/// indices of its first and last cells, its number of cells and the
+/// coordinates of its first cell; `span` returns the cells it gave
+/// evidence, added to `update.updated`. An error of `span` ends the scan.
 ///
 /// With [`COUNTED_RUNS`] (hosts) the lines are a half-open range and a
-/// fixed grid's on-map test one unsigned compare; without (Cortex-M4F,
-/// RISC-V) the loop as it was before them, which those changes took from
-/// 37,729 to 42,452 instructions on the Cortex-M4F script's rig cycle
-/// (`bash .ci/firmware`).
+/// fixed grid's on-map test one unsigned compare. The Cortex-M4F and
+/// RISC-V fuse keep their own copy of this loop in [`apply_axis_on`]
+/// (inclusive range, range test): this function in its place took the
+/// Cortex-M4F script's rig cycle from 36,781 to 39,644 instructions
+/// (`cd examples/firmware && cargo run --release`), as the half-open form
+/// there had taken it from 37,729 to 42,452 (`bash .ci/firmware`).
 #[inline(always)]
 pub(super) fn axis_lines<const RING: bool, E>(
     scan: &Scan<'_>,
     layout: &Layout,
     (first, last): (i32, i32),
     update: &mut Update,
-    mut span: impl FnMut((usize, usize, usize), (i32, i32)) -> Result<(), E>,
+    mut span: impl FnMut((usize, usize, usize), (i32, i32)) -> Result<usize, E>,
 ) -> Result<(), E> {
-    let (run_len, line_len) = (scan.run.len, scan.line.len);
-    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
     let f = AxisFrame::new::<RING>(scan, layout);
-    let mut line_spans = |line: i32| -> Result<(), E> {
-        let Some((lo, hi)) = scan.run_range::<RING>(line, f.run_lo) else {
-            return Ok(());
-        };
-        // On a fixed grid (`line_lo` 0) the line is on the map when it
-        // is below `line_len` as unsigned: one compare.
-        let on_map = if RING || !COUNTED_RUNS {
-            line >= f.line_lo && line < f.line_end
-        } else {
-            (line as u32) < (line_len as u32)
-        };
-        let (a, b) = if on_map {
-            (lo.max(f.run_lo), hi.min(f.run_last))
-        } else {
-            (hi + 1, hi)
-        };
-        // Off-map parts of the line: counted by their length, not walked.
-        // `lo..=hi` lies within `slack` cells of the map, so no sum
-        // overflows.
-        if lo < a || hi > b {
-            let on_map = if a <= b { b - a + 1 } else { 0 };
-            update.off_map += (hi - lo + 1 - on_map) as usize;
-        }
-        if a > b {
-            return Ok(());
-        }
-        // On the map: the line and the run's cells are in the map; their
-        // slots in the buffer's ring are one addition and a wrap away.
-        let pl = if RING {
-            wrap_slot(line + f.line_shift, line_len)
-        } else {
-            line
-        };
-        let row = (pl as usize).wrapping_mul(line_stride as usize);
-        let pa = if RING {
-            wrap_slot(a + f.run_shift, run_len)
-        } else {
-            a
-        };
-        // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
-        // (only on a rolling map) the rest starts over at slot 0, in a
-        // second pass of the same loop (one copy of the run loop).
-        let (mut at, mut slot) = (a, pa);
-        loop {
-            let last_slot = if RING {
-                (slot + (b - at)).min(run_len - 1)
-            } else {
-                b
-            };
-            let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
-            let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
-            // `slot <= last_slot`: at least one cell.
-            let count = (last_slot - slot + 1) as usize;
-            span((begin, end, count), scan.at(line, at))?;
-            at += last_slot - slot + 1;
-            if !RING || at > b {
-                return Ok(());
-            }
-            slot = 0;
-        }
-    };
     if COUNTED_RUNS {
         // `last` is within `slack` lines of the map (`Scan::new`), far
         // below `i32::MAX`: a half-open range, whose loop is an add and a
         // compare where `first..=last` kept an exhausted flag.
         for line in first..last + 1 {
-            line_spans(line)?;
+            axis_line::<RING, E>(scan, &f, line, update, &mut span)?;
         }
     } else {
         for line in first..=last {
-            line_spans(line)?;
+            axis_line::<RING, E>(scan, &f, line, update, &mut span)?;
         }
     }
     Ok(())
+}
+
+/// One line of [`axis_lines`].
+#[inline(always)]
+fn axis_line<const RING: bool, E>(
+    scan: &Scan<'_>,
+    f: &AxisFrame,
+    line: i32,
+    update: &mut Update,
+    span: &mut impl FnMut((usize, usize, usize), (i32, i32)) -> Result<usize, E>,
+) -> Result<(), E> {
+    let (run_len, line_len) = (scan.run.len, scan.line.len);
+    let (run_stride, line_stride) = (scan.run.stride, scan.line.stride);
+    let Some((lo, hi)) = scan.run_range::<RING>(line, f.run_lo) else {
+        return Ok(());
+    };
+    // On a fixed grid (`line_lo` 0) the line is on the map when it
+    // is below `line_len` as unsigned: one compare.
+    let on_map = if RING || !COUNTED_RUNS {
+        line >= f.line_lo && line < f.line_end
+    } else {
+        (line as u32) < (line_len as u32)
+    };
+    let (a, b) = if on_map {
+        (lo.max(f.run_lo), hi.min(f.run_last))
+    } else {
+        (hi + 1, hi)
+    };
+    // Off-map parts of the line: counted by their length, not walked.
+    // `lo..=hi` lies within `slack` cells of the map, so no sum
+    // overflows.
+    if lo < a || hi > b {
+        let on_map = if a <= b { b - a + 1 } else { 0 };
+        update.off_map += (hi - lo + 1 - on_map) as usize;
+    }
+    if a > b {
+        return Ok(());
+    }
+    // On the map: the line and the run's cells are in the map; their
+    // slots in the buffer's ring are one addition and a wrap away.
+    let pl = if RING {
+        wrap_slot(line + f.line_shift, line_len)
+    } else {
+        line
+    };
+    let row = (pl as usize).wrapping_mul(line_stride as usize);
+    let pa = if RING {
+        wrap_slot(a + f.run_shift, run_len)
+    } else {
+        a
+    };
+    // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
+    // (only on a rolling map) the rest starts over at slot 0, in a
+    // second pass of the same loop (one copy of the run loop).
+    let (mut at, mut slot) = (a, pa);
+    loop {
+        let last_slot = if RING {
+            (slot + (b - at)).min(run_len - 1)
+        } else {
+            b
+        };
+        let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
+        let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
+        // `slot <= last_slot`: at least one cell.
+        let count = (last_slot - slot + 1) as usize;
+        update.updated += span((begin, end, count), scan.at(line, at))?;
+        at += last_slot - slot + 1;
+        if !RING || at > b {
+            return Ok(());
+        }
+        slot = 0;
+    }
 }
 
 /// The axis scan of a rolling window on hosts and ARMv7-M

@@ -261,9 +261,10 @@ fn collect_axis<const RING: bool>(
             // A span past the buffer (never, for cells on the map) adds
             // nothing.
             if end >= n_cells {
-                return Ok(());
+                return Ok(0);
             }
-            scan.collect_run((begin, stride, count), start, set)
+            scan.collect_run((begin, stride, count), start, set)?;
+            Ok(0)
         },
     )?;
     Ok(update)
