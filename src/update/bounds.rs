@@ -644,11 +644,11 @@ pub(super) fn sector_y_extent(radius: f32, axis: (f32, f32), half: (f32, f32)) -
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    /// xorshift64: a deterministic stream.
-    fn stream(mut s: u64) -> impl Iterator<Item = u64> {
+    /// xorshift64: a deterministic stream (also the soft-float tests').
+    pub(in crate::update) fn stream(mut s: u64) -> impl Iterator<Item = u64> {
         core::iter::repeat_with(move || {
             s ^= s << 13;
             s ^= s >> 7;

@@ -235,17 +235,8 @@ pub(super) fn ceil_index(f: f32, lo: i32, hi: i32) -> i32 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::bounds::tests::stream;
     use super::*;
-
-    /// xorshift64: a deterministic stream.
-    fn stream(mut s: u64) -> impl Iterator<Item = u64> {
-        core::iter::repeat_with(move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        })
-    }
 
     /// Values of every class: zeros, subnormals, small and large normals,
     /// integers and half-integers, the limits, infinities, NaNs.
