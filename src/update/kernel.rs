@@ -230,7 +230,7 @@ pub(super) fn apply_axis<C: Cell>(
     if FIXED_GRID_COPY && grid.layout().is_fixed() {
         apply_axis_on::<C, false>(pattern, grid, sensor, rotation, reading)
     } else if FIXED_GRID_COPY {
-        apply_axis_ring(pattern, grid, sensor, rotation, reading)
+        apply_axis_ring::<C, true>(pattern, grid, sensor, rotation, reading)
     } else {
         apply_axis_on::<C, true>(pattern, grid, sensor, rotation, reading)
     }
@@ -592,11 +592,17 @@ fn axis_line<const RING: bool, E>(
 }
 
 /// The axis scan of a rolling window on hosts and ARMv7-M
-/// ([`FIXED_GRID_COPY`]): [`ring_passes`]. A function of its own, not a
-/// branch of [`apply_axis_on`]: in there, it took the fixed grid's copy
-/// to 46,196 x86 instructions per `rig_cycles` cycle instead of 44,125
-/// (the same source for that copy, compiled otherwise).
-fn apply_axis_ring<C: Cell>(
+/// ([`FIXED_GRID_COPY`]): with `RECT`, by [`rect_pass`] where the scan's
+/// lines lie in one rectangle of the window, and [`ring_passes`]
+/// elsewhere; without (the tests' reference), by [`ring_passes`]
+/// everywhere. `rect_pass` took x86 `rolling10` from 45,425 to 41,480
+/// instructions per cycle (`scripts/icount cpm --cases rolling10`): the
+/// per-line clamps, off-window count and seam test go, and its run loop
+/// keeps fewer values on the stack. A function of its own, not a branch
+/// of [`apply_axis_on`]: in there, it took the fixed grid's copy to 46,196
+/// x86 instructions per `rig_cycles` cycle instead of 44,125 (the same
+/// source for that copy, compiled otherwise).
+pub(super) fn apply_axis_ring<C: Cell, const RECT: bool>(
     pattern: &PatternRef<'_>,
     grid: &mut GridViewMut<'_, C>,
     sensor: &Pose,
@@ -615,15 +621,168 @@ fn apply_axis_ring<C: Cell>(
         axis_offsets(&layout, along_x),
         ring_offsets(&layout, along_x),
     );
-    ring_passes(
-        &scan,
-        grid.cells_mut(),
-        &clamp,
-        (first, last),
-        offsets,
-        &mut update,
-    );
+    let rect = if RECT {
+        Rect::of(&scan, (first, last), offsets)
+    } else {
+        None
+    };
+    if let Some(rect) = rect {
+        rect_pass(
+            &scan,
+            grid.cells_mut(),
+            &clamp,
+            (first, last),
+            offsets,
+            rect,
+            &mut update,
+        );
+    } else {
+        ring_passes(
+            &scan,
+            grid.cells_mut(),
+            &clamp,
+            (first, last),
+            offsets,
+            &mut update,
+        );
+    }
     update
+}
+
+/// One of a rolling window's (at most four) rectangles that are each
+/// contiguous in the buffer (see [`ring_passes`]): the global run indices
+/// `run.0..=run.1` of every line of the scan lie in it, and a cell's
+/// buffer index is `base + line·line_stride + run·run_stride`.
+#[derive(Clone, Copy)]
+pub(super) struct Rect {
+    pub(super) run: (i32, i32),
+    base: usize,
+}
+
+impl Rect {
+    /// The rectangle that holds all of the scan's lines `first..=last` and
+    /// the sensor's run index, if one does (else `None`: the scan takes
+    /// [`ring_passes`]). Whether a line's run lies in it too is for
+    /// [`rect_pass`] to test, line by line.
+    #[inline(always)]
+    pub(super) fn of(
+        scan: &Scan<'_>,
+        (first, last): (i32, i32),
+        ((run_lo, line_lo), (run_ring, line_ring)): ((i32, i32), (i32, i32)),
+    ) -> Option<Rect> {
+        let (run_len, line_len) = (scan.run.len, scan.line.len);
+        let (run_last, line_last) = (run_lo + run_len - 1, line_lo + line_len - 1);
+        // The seams and shifts of `ring_passes`.
+        let (run_seam, line_seam) = (run_last + 1 - run_ring, line_last + 1 - line_ring);
+        let (run_shift, line_shift) = (run_ring - run_lo, line_ring - line_lo);
+        let ls = if first >= line_lo && last < line_seam {
+            line_shift
+        } else if first >= line_seam && last <= line_last {
+            line_shift - line_len
+        } else {
+            return None;
+        };
+        let at = scan.run.at_sensor;
+        let (run, rs) = if at >= run_lo && at < run_seam {
+            ((run_lo, run_seam - 1), run_shift)
+        } else if at >= run_seam && at <= run_last {
+            ((run_seam, run_last), run_shift - run_len)
+        } else {
+            return None;
+        };
+        let base = (ls as usize)
+            .wrapping_mul(scan.line.stride as usize)
+            .wrapping_add((rs as usize).wrapping_mul(scan.run.stride as usize));
+        Some(Rect { run, base })
+    }
+}
+
+/// [`ring_passes`] for a scan whose lines lie in one rectangle of the
+/// window ([`Rect::of`]): a line whose run lies in the rectangle too (all
+/// of them, unless the cone reaches past the window or across the run
+/// axis's seam) is one span at `base` plus the fixed grid's index, with no
+/// clamp, no off-window count and no seam test; any other line takes
+/// [`ring_line`]. The same cells in the same order, so the same bits.
+#[inline(always)]
+fn rect_pass<C: Cell>(
+    scan: &Scan<'_>,
+    cells: &mut [C],
+    clamp: &Clamp,
+    (first, last): (i32, i32),
+    offsets: ((i32, i32), (i32, i32)),
+    rect: Rect,
+    update: &mut Update,
+) {
+    let run_lo = (offsets.0).0;
+    let (line_stride, run_stride) = (scan.line.stride as usize, scan.run.stride as usize);
+    // Half-open, as the fixed grid's line loop (`last` is within `slack`
+    // lines of the window, far below `i32::MAX`).
+    for line in first..last + 1 {
+        let Some((lo, hi)) = scan.run_range::<true>(line, run_lo) else {
+            continue;
+        };
+        if lo >= rect.run.0 && hi <= rect.run.1 {
+            let row = rect
+                .base
+                .wrapping_add((line as usize).wrapping_mul(line_stride));
+            let begin = row.wrapping_add((lo as usize).wrapping_mul(run_stride));
+            let end = row.wrapping_add((hi as usize).wrapping_mul(run_stride));
+            update.updated += scan.fuse_span(
+                cells,
+                (begin, end, scan.run.stride as u32),
+                scan.at(line, lo),
+                clamp,
+            );
+        } else {
+            ring_line(scan, cells, clamp, line, offsets, update);
+        }
+    }
+}
+
+/// One line of [`ring_passes`], for [`rect_pass`]'s lines that leave its
+/// rectangle: off the window, counted; on it, a span on each side of the
+/// run axis's seam.
+#[inline(never)]
+fn ring_line<C: Cell>(
+    scan: &Scan<'_>,
+    cells: &mut [C],
+    clamp: &Clamp,
+    line: i32,
+    ((run_lo, line_lo), (run_ring, line_ring)): ((i32, i32), (i32, i32)),
+    update: &mut Update,
+) {
+    let Some((lo, hi)) = scan.run_range::<true>(line, run_lo) else {
+        return;
+    };
+    let (run_len, line_len) = (scan.run.len, scan.line.len);
+    let (run_last, line_last) = (run_lo + run_len - 1, line_lo + line_len - 1);
+    let (a, b) = if line >= line_lo && line <= line_last {
+        (lo.max(run_lo), hi.min(run_last))
+    } else {
+        (hi + 1, hi)
+    };
+    // `lo..=hi` lies within `slack` cells of the window: no sum overflows.
+    let on_map = if a <= b { b - a + 1 } else { 0 };
+    update.off_map = update.off_map.wrapping_add((hi - lo + 1 - on_map) as usize);
+    if a > b {
+        return;
+    }
+    let (run_seam, line_seam) = (run_last + 1 - run_ring, line_last + 1 - line_ring);
+    let (run_shift, line_shift) = (run_ring - run_lo, line_ring - line_lo);
+    let ls = if line < line_seam {
+        line_shift
+    } else {
+        line_shift - line_len
+    };
+    let row = (line.wrapping_add(ls) as usize).wrapping_mul(scan.line.stride as usize);
+    let (rs_lo, rs_hi) = (run_shift, run_shift - run_len);
+    if a >= run_seam || b < run_seam {
+        let rs = if a < run_seam { rs_lo } else { rs_hi };
+        update.updated += ring_span(scan, cells, clamp, (line, row), (a, b), rs);
+    } else {
+        update.updated += ring_span(scan, cells, clamp, (line, row), (a, run_seam - 1), rs_lo);
+        update.updated += ring_span(scan, cells, clamp, (line, row), (run_seam, b), rs_hi);
+    }
 }
 
 /// A rolling window's axis scan (see [`crate::rolling`]): the ring wraps
@@ -879,7 +1038,13 @@ fn ring_loop_matches_the_seam_split_loop() {
                 let range = fov.max_range() * next(130) as f32 / 100.0;
                 let reading = Reading::new(range, &pr.meta.fov).unwrap();
                 let rotation = sincos(sensor.theta);
-                let ua = apply_axis_ring(&pr, &mut a.view_mut(), &sensor, rotation, reading);
+                let ua = apply_axis_ring::<f32, true>(
+                    &pr,
+                    &mut a.view_mut(),
+                    &sensor,
+                    rotation,
+                    reading,
+                );
                 let ub =
                     apply_axis_on::<f32, true>(&pr, &mut b.view_mut(), &sensor, rotation, reading);
                 assert_eq!(ua, ub, "{sensor:?} range {range} window {end:?}");

@@ -713,3 +713,123 @@ proptest::proptest! {
         proptest::prop_assert_eq!(up.updated, want);
     }
 }
+
+/// A rolling window's scan by [`rect_pass`] (the lines in one of the
+/// window's rectangles, each line's run in it or handed to `ring_line`)
+/// stores the same bits and counts the same cells, on and off the window,
+/// as [`ring_passes`] everywhere: random windows (turned rings, odd sizes,
+/// far from global 0), sensors inside, near and outside the window, every
+/// heading, echoes, free-to and no-echo readings, f32 and P8 cells. Each
+/// kind of line is taken: in its rectangle, off the window, across the
+/// run axis's seam; and scans that straddle the line axis's seam.
+#[test]
+fn rect_pass_stores_what_ring_passes_stores() {
+    extern crate std;
+    use crate::cell::P8;
+    use crate::grid::Layout;
+    use crate::{FieldOfView, Geometry, Pattern};
+    use std::vec::Vec;
+    fn run<C: Cell>(init: impl Fn(usize) -> C, bits: impl Fn(C) -> u32, seed: u64) -> [usize; 4] {
+        let sonar = FieldOfView::new(2.0, 0.26, 0.05).unwrap_or(FieldOfView::POLAROID_6500);
+        let p: std::boxed::Box<Pattern<4000>> =
+            std::boxed::Box::new(Pattern::new(&sonar, 0.1, 1).unwrap());
+        let pr = Pattern::as_ref(&p);
+        let mut rng = bounds::tests::stream(seed);
+        let mut next = move |n: u64| rng.next().map_or(0, |v| v % n) as i32;
+        // Lines in their rectangle, off the window, across the run seam;
+        // scans across the line seam (no rectangle).
+        let mut kinds = [0usize; 4];
+        for _ in 0..400 {
+            let (w, h) = (16 + next(60) as usize, 16 + next(60) as usize);
+            let window = (next(2000) - 1000, next(2000) - 1000);
+            let ring = (next(w as u64) as usize, next(h as u64) as usize);
+            let geometry = Geometry::new(0.1, -3.7, 12.3).unwrap();
+            let layout = Layout {
+                width: w,
+                height: h,
+                geometry,
+                clamp: Clamp::PAPER,
+                window,
+                ring,
+            };
+            let mut a: Vec<C> = (0..w * h).map(&init).collect();
+            let mut b = a.clone();
+            for _ in 0..8 {
+                // Sensors up to 3 m (30 cells) outside the window.
+                let x = -3.7
+                    + 0.1 * (window.0 as f32 - 30.0)
+                    + 0.1 * next((w as u64 + 60) * 10) as f32 / 10.0;
+                let y = 12.3
+                    + 0.1 * (window.1 as f32 - 30.0)
+                    + 0.1 * next((h as u64 + 60) * 10) as f32 / 10.0;
+                let theta = next(6284) as f32 / 1000.0 - 3.142;
+                let sensor = Pose::new(x, y, theta);
+                let reading = match next(3) {
+                    0 => Reading::Echo(0.1 + next(190) as f32 / 100.0),
+                    1 => Reading::FreeTo(0.1 + next(190) as f32 / 100.0),
+                    _ => Reading::NoEcho,
+                };
+                let rotation = sincos(theta);
+                let ua = {
+                    let mut g = GridViewMut::ring(&mut a, layout);
+                    apply_axis_ring::<C, true>(&pr, &mut g, &sensor, rotation, reading)
+                };
+                let ub = {
+                    let mut g = GridViewMut::ring(&mut b, layout);
+                    apply_axis_ring::<C, false>(&pr, &mut g, &sensor, rotation, reading)
+                };
+                assert_eq!(ua, ub, "{w}x{h} {window:?} {ring:?} {sensor:?} {reading:?}");
+                for (k, (ca, cb)) in a.iter().zip(&b).enumerate() {
+                    assert_eq!(
+                        bits(*ca),
+                        bits(*cb),
+                        "cell {k}: {w}x{h} {window:?} {ring:?} {sensor:?} {reading:?}"
+                    );
+                }
+                // Which kinds of line the scan had.
+                let Some(bands) = Bands::new(reading, 0.1) else {
+                    continue;
+                };
+                let (scan, first, last) =
+                    Scan::new::<true>(&pr, &layout, &sensor, rotation, &bands);
+                let along_x = scan.run.stride == 1;
+                let offsets = (
+                    axis_offsets(&layout, along_x),
+                    ring_offsets(&layout, along_x),
+                );
+                let Some(rect) = Rect::of(&scan, (first, last), offsets) else {
+                    kinds[3] += 1;
+                    continue;
+                };
+                let (run_lo, run_last) = ((offsets.0).0, (offsets.0).0 + scan.run.len - 1);
+                for line in first..=last {
+                    let Some((lo, hi)) = scan.run_range::<true>(line, run_lo) else {
+                        continue;
+                    };
+                    if lo >= rect.run.0 && hi <= rect.run.1 {
+                        kinds[0] += 1;
+                    } else if lo < run_lo || hi > run_last {
+                        kinds[1] += 1;
+                    } else {
+                        kinds[2] += 1;
+                    }
+                }
+            }
+        }
+        kinds
+    }
+    for kinds in [
+        run::<f32>(
+            |k| 0.05 + 0.9 * ((k * 37 % 101) as f32 / 100.0),
+            f32::to_bits,
+            0x2545_f491_4f6c_dd1d,
+        ),
+        run::<P8>(
+            |k| P8((k * 37 % 255) as u8),
+            |c| u32::from(c.0),
+            0x9e37_79b9_7f4a_7c15,
+        ),
+    ] {
+        assert!(kinds.iter().all(|&k| k > 0), "{kinds:?}");
+    }
+}
