@@ -762,7 +762,7 @@ fn rect_pass_stores_what_ring_passes_stores() {
                 let y = 12.3
                     + 0.1 * (window.1 as f32 - 30.0)
                     + 0.1 * next((h as u64 + 60) * 10) as f32 / 10.0;
-                let theta = next(6284) as f32 / 1000.0 - 3.142;
+                let theta = next(6284) as f32 / 1000.0 - core::f32::consts::PI;
                 let sensor = Pose::new(x, y, theta);
                 let reading = match next(3) {
                     0 => Reading::Echo(0.1 + next(190) as f32 / 100.0),
