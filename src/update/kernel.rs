@@ -596,7 +596,8 @@ fn axis_line<const RING: bool, E>(
 /// lines lie in one rectangle of the window, and [`ring_passes`]
 /// elsewhere; without (the tests' reference), by [`ring_passes`]
 /// everywhere. `rect_pass` took x86 `rolling10` from 45,425 to 41,480
-/// instructions per cycle (`scripts/icount cpm --cases rolling10`): the
+/// instructions per cycle, and [`ring_run`] (one source for both loops'
+/// lines that leave a rectangle) to 41,378 (`scripts/icount cpm --cases rolling10`): the
 /// per-line clamps, off-window count and seam test go, and its run loop
 /// keeps fewer values on the stack. A function of its own, not a branch
 /// of [`apply_axis_on`]: in there, it took the fixed grid's copy to 46,196
@@ -756,33 +757,28 @@ fn ring_line<C: Cell>(
     };
     let (run_len, line_len) = (scan.run.len, scan.line.len);
     let (run_last, line_last) = (run_lo + run_len - 1, line_lo + line_len - 1);
-    let (a, b) = if line >= line_lo && line <= line_last {
-        (lo.max(run_lo), hi.min(run_last))
+    let mut off = 0usize;
+    if line >= line_lo && line <= line_last {
+        let seam = RunSeam {
+            run_lo,
+            run_last,
+            run_seam: run_last + 1 - run_ring,
+            rs: (run_ring - run_lo, run_ring - run_lo - run_len),
+        };
+        // The line's slot before or from the line axis's seam.
+        let line_shift = line_ring - line_lo;
+        let ls = if line <= line_last - line_ring {
+            line_shift
+        } else {
+            line_shift - line_len
+        };
+        let row = (line.wrapping_add(ls) as usize).wrapping_mul(scan.line.stride as usize);
+        update.updated += ring_run(scan, cells, clamp, (line, row), (lo, hi), &seam, &mut off);
     } else {
-        (hi + 1, hi)
-    };
-    // `lo..=hi` lies within `slack` cells of the window: no sum overflows.
-    let on_map = if a <= b { b - a + 1 } else { 0 };
-    update.off_map = update.off_map.wrapping_add((hi - lo + 1 - on_map) as usize);
-    if a > b {
-        return;
+        // `lo..=hi` lies within `slack` cells of the window.
+        off = (hi - lo + 1) as usize;
     }
-    let (run_seam, line_seam) = (run_last + 1 - run_ring, line_last + 1 - line_ring);
-    let (run_shift, line_shift) = (run_ring - run_lo, line_ring - line_lo);
-    let ls = if line < line_seam {
-        line_shift
-    } else {
-        line_shift - line_len
-    };
-    let row = (line.wrapping_add(ls) as usize).wrapping_mul(scan.line.stride as usize);
-    let (rs_lo, rs_hi) = (run_shift, run_shift - run_len);
-    if a >= run_seam || b < run_seam {
-        let rs = if a < run_seam { rs_lo } else { rs_hi };
-        update.updated += ring_span(scan, cells, clamp, (line, row), (a, b), rs);
-    } else {
-        update.updated += ring_span(scan, cells, clamp, (line, row), (a, run_seam - 1), rs_lo);
-        update.updated += ring_span(scan, cells, clamp, (line, row), (run_seam, b), rs_hi);
-    }
+    update.off_map = update.off_map.wrapping_add(off);
 }
 
 /// A rolling window's axis scan (see [`crate::rolling`]): the ring wraps
@@ -826,7 +822,12 @@ fn ring_passes<C: Cell>(
     // from a global index to its slot before and after the seam.
     let (run_seam, line_seam) = (run_last + 1 - run_ring, line_last + 1 - line_ring);
     let (run_shift, line_shift) = (run_ring - run_lo, line_ring - line_lo);
-    let (rs_lo, rs_hi) = (run_shift, run_shift - run_len);
+    let seam = RunSeam {
+        run_lo,
+        run_last,
+        run_seam,
+        rs: (run_shift, run_shift - run_len),
+    };
     let bands = [
         (first.max(line_lo), last.min(line_seam - 1), line_shift),
         (
@@ -840,31 +841,59 @@ fn ring_passes<C: Cell>(
         // Half-open, as the fixed grid's line loop (`lb` is at most a line
         // of the window, far below `i32::MAX`).
         for line in la..lb + 1 {
-            let Some((lo, hi)) = scan.run_range::<true>(line, run_lo) else {
+            let Some(run) = scan.run_range::<true>(line, run_lo) else {
                 continue;
             };
-            let (a, b) = (lo.max(run_lo), hi.min(run_last));
-            if lo < a || hi > b {
-                let on_map = if a <= b { b - a + 1 } else { 0 };
-                off += (hi - lo + 1 - on_map) as usize;
-            }
-            if a > b {
-                continue;
-            }
             let row = base.wrapping_add((line as usize).wrapping_mul(line_stride as usize));
-            // A run on one side of the seam is one span; a run across it,
-            // the span before the seam and the rest.
-            if a >= run_seam || b < run_seam {
-                let rs = if a < run_seam { rs_lo } else { rs_hi };
-                update.updated += ring_span(scan, cells, clamp, (line, row), (a, b), rs);
-            } else {
-                update.updated +=
-                    ring_span(scan, cells, clamp, (line, row), (a, run_seam - 1), rs_lo);
-                update.updated += ring_span(scan, cells, clamp, (line, row), (run_seam, b), rs_hi);
-            }
+            update.updated += ring_run(scan, cells, clamp, (line, row), run, &seam, &mut off);
         }
     }
     update.off_map = update.off_map.wrapping_add(off);
+}
+
+/// A rolling window's run axis: the window's global run indices
+/// `run_lo..=run_last`, the seam (the first index whose slot wraps to 0)
+/// and the shift from a global run index to its slot before and from the
+/// seam (see [`ring_passes`]).
+struct RunSeam {
+    run_lo: i32,
+    run_last: i32,
+    run_seam: i32,
+    rs: (i32, i32),
+}
+
+/// The run `lo..=hi` (global run indices) of line `line` of a rolling
+/// window, whose row starts at buffer index `row`: its cells off the
+/// window counted into `off`, those on it fused in one span, or two for a
+/// run across the seam (the span before the seam and the rest); the cells
+/// given evidence. One source for [`ring_passes`] and [`ring_line`].
+#[inline(always)]
+fn ring_run<C: Cell>(
+    scan: &Scan<'_>,
+    cells: &mut [C],
+    clamp: &Clamp,
+    (line, row): (i32, usize),
+    (lo, hi): (i32, i32),
+    seam: &RunSeam,
+    off: &mut usize,
+) -> usize {
+    let (a, b) = (lo.max(seam.run_lo), hi.min(seam.run_last));
+    // `lo..=hi` lies within `slack` cells of the window: no sum overflows.
+    if lo < a || hi > b {
+        let on_map = if a <= b { b - a + 1 } else { 0 };
+        *off += (hi - lo + 1 - on_map) as usize;
+    }
+    if a > b {
+        return 0;
+    }
+    let (run_seam, (rs_lo, rs_hi)) = (seam.run_seam, seam.rs);
+    if a >= run_seam || b < run_seam {
+        let rs = if a < run_seam { rs_lo } else { rs_hi };
+        ring_span(scan, cells, clamp, (line, row), (a, b), rs)
+    } else {
+        ring_span(scan, cells, clamp, (line, row), (a, run_seam - 1), rs_lo)
+            + ring_span(scan, cells, clamp, (line, row), (run_seam, b), rs_hi)
+    }
 }
 
 /// Fuse cells `a..=b` of line `line` of a rolling window, whose row
