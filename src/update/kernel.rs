@@ -597,7 +597,7 @@ fn axis_line<const RING: bool, E>(
 /// elsewhere; without (the tests' reference), by [`ring_passes`]
 /// everywhere. `rect_pass` took x86 `rolling10` from 45,425 to 41,480
 /// instructions per cycle, and [`ring_run`] (one source for both loops'
-/// lines that leave a rectangle) to 41,378 (`scripts/icount cpm --cases rolling10`): the
+/// lines that leave a rectangle) to 41,379 (`scripts/icount cpm --cases rolling10`): the
 /// per-line clamps, off-window count and seam test go, and its run loop
 /// keeps fewer values on the stack. A function of its own, not a branch
 /// of [`apply_axis_on`]: in there, it took the fixed grid's copy to 46,196
