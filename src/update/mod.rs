@@ -59,6 +59,7 @@
 //!                      ▼
 //!                   kernel.rs   the line loop → each line's run → per cell:
 //!                               entry Occup0 and Dc², Eq. 2–3 (evidence), Eq. 5 (fuse)
+//!                      │  ring.rs: a rolling window's line loop (its ring's rectangles)
 //!                      ▼
 //!                   cells of the map
 //! ```
@@ -69,6 +70,8 @@
 //! - `bounds`: the run bounds: half-planes, their cuts, sorted or in order.
 //! - `lattice`: the lattice directions for thin cones on hosts.
 //! - `kernel`: the line and run loops and the cell fuse, the hot loop.
+//! - `ring`: a rolling window's line loop on hosts, ARMv7-M and RISC-V,
+//!   by the ring's rectangles, on the kernel's run loop.
 //! - `target`: the target-specific choices, in one place.
 //! - `float`: float-to-index conversions and comparisons without panics.
 //! - `onepass`: a scan whose cells are each fused once
@@ -91,6 +94,7 @@ mod float;
 mod kernel;
 mod lattice;
 mod onepass;
+mod ring;
 mod scan;
 mod target;
 #[cfg(test)]
@@ -101,6 +105,7 @@ use float::{ceil_index, fixed_point, floor_index, fmax, fmin, gt, le, wide_mul};
 use kernel::*;
 use lattice::*;
 pub(crate) use onepass::{CellSet, collect_beam, fuse_collected};
+use ring::*;
 use scan::*;
 use target::*;
 
