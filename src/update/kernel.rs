@@ -292,24 +292,19 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
             &mut update,
             |(begin, end, _), start| Ok(scan.fuse_span(cells, (begin, end, stride), start, &clamp)),
         );
-    } else if FIXED_GRID_COPY {
-        // The microcontrollers with a fixed grid's copy (Cortex-M4F, RISC-V):
-        // the loop as it was before the counted runs, whose line-loop changes
-        // (a half-open range, the unsigned on-map test, no `begin > end`
-        // test) took the Cortex-M4F script's rig cycle from 37,729 to
-        // 42,452 instructions (`bash .ci/firmware`).
-        // Hosts and ARMv7-M. A rolling window there is scanned by
-        // `apply_axis_ring`, so with `RING` this copy is not reached; it
-        // kept the run across the seam in a second pass of the run loop
-        // inside its line (x86 `rolling10` 48,319 instructions per cycle,
-        // `apply_axis_ring` 48,125 in the same build). The fixed grid's
-        // copy is left as it was.
+    } else if FIXED_GRID_COPY && !RING {
+        // The microcontrollers with a fixed grid's copy (Cortex-M4F, RISC-V;
+        // a rolling window there is scanned by `apply_axis_ring`): the loop
+        // as it was before the counted runs, whose line-loop changes (a
+        // half-open range, the unsigned on-map test, no `begin > end` test)
+        // took the Cortex-M4F script's rig cycle from 37,729 to 42,452
+        // instructions (`bash .ci/firmware`).
         for line in first..=last {
-            let Some((lo, hi)) = scan.run_range::<RING>(line, run_lo) else {
+            let Some((lo, hi)) = scan.run_range::<false>(line, 0) else {
                 continue;
             };
-            let (a, b) = if line >= line_lo && line < line_end {
-                (lo.max(run_lo), hi.min(run_last))
+            let (a, b) = if line >= 0 && line < line_len {
+                (lo.max(0), hi.min(run_len - 1))
             } else {
                 (hi + 1, hi)
             };
@@ -323,53 +318,27 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
             if a > b {
                 continue;
             }
-            // On the map: the line and the run's cells are in the map; their
-            // slots in the buffer's ring are one addition and a wrap away.
-            let pl = if RING {
-                wrap_slot(line + line_shift, line_len)
-            } else {
-                line
+            let row = (line as usize).wrapping_mul(line_stride as usize);
+            let begin = row.wrapping_add((a as usize).wrapping_mul(run_stride as usize));
+            let end = row.wrapping_add((b as usize).wrapping_mul(run_stride as usize));
+            let Some(span) = cells.get_mut(begin..=end) else {
+                continue;
             };
-            let row = (pl as usize).wrapping_mul(line_stride as usize);
-            let pa = if RING {
-                wrap_slot(a + run_shift, run_len)
-            } else {
-                a
-            };
-            // Cells a..=b are the slots pa..=pa + (b − a); past the ring's end
-            // (only on a rolling map) the rest starts over at slot 0, in a
-            // second pass of the same loop (one copy of the run loop).
-            let (mut at, mut slot) = (a, pa);
-            loop {
-                let last_slot = if RING {
-                    (slot + (b - at)).min(run_len - 1)
-                } else {
-                    b
-                };
-                let begin = row.wrapping_add((slot as usize).wrapping_mul(run_stride as usize));
-                let end = row.wrapping_add((last_slot as usize).wrapping_mul(run_stride as usize));
-                let Some(span) = cells.get_mut(begin..=end) else {
-                    break;
-                };
-                // One loop for rows (stride 1) and columns (stride the width): a
-                // second copy for rows saves about 1 % of the instructions and costs
-                // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
-                // compiler so, which removes step_by's panic on 0.
-                update.updated += scan.fuse_run(
-                    span.iter_mut().step_by((run_stride as usize).max(1)),
-                    scan.at(line, at),
-                    &clamp,
-                );
-                at += last_slot - slot + 1;
-                if !RING || at > b {
-                    break;
-                }
-                slot = 0;
-            }
+            // One loop for rows (stride 1) and columns (stride the width): a
+            // second copy for rows saves about 1 % of the instructions and costs
+            // 0.7–1 KB of flash. The stride is at least 1; max(1) tells the
+            // compiler so, which removes step_by's panic on 0.
+            update.updated += scan.fuse_run(
+                span.iter_mut().step_by((run_stride as usize).max(1)),
+                scan.at(line, a),
+                &clamp,
+            );
         }
     } else {
-        // ARMv6-M, where fixed grids share this loop: the run across the
-        // seam resumed in a second visit of its line.
+        // ARMv6-M, where fixed grids share this loop (and a ring-addressed
+        // call on the other microcontrollers, which `apply_axis` does not
+        // make): the run across the seam resumed in a second visit of its
+        // line.
         // A run that crosses a rolling window's ring seam is fused in two
         // visits of its line: the second resumes at run index `resume`, slot 0
         // (one value kept through the run loop: a second pass inside the line,
