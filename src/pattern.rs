@@ -537,17 +537,20 @@ impl Table<'_> {
     /// slice's length, see [`PatternRef::table`]) exactly when `j < rows`,
     /// so the slice's bounds check is the row test: one comparison fewer
     /// per visited cell (x86 `rig_cycles` 45,738 → 44,029 instructions).
+    /// A column outside the table takes row `rows` (`rows·cols + i` is
+    /// past the slice), a conditional move from the table's own field,
+    /// rather than the index `usize::MAX`, a constant the rolling window's
+    /// run loop rebuilt in a register at every visited cell: x86
+    /// `rolling10` 41,229 → 40,195, `rig_cycles` 38,371 → 38,370
+    /// (`scripts/icount cpm --cases rig_cycles,rolling10`).
     #[inline(always)]
     fn slot_wide(&self, bu: i32, bv: i32) -> usize {
         let i = (bu >> self.frac) as u32;
         let j = (bv >> self.frac).unsigned_abs();
-        if i < self.cols {
-            (j as usize)
-                .wrapping_mul(self.cols as usize)
-                .wrapping_add(i as usize)
-        } else {
-            usize::MAX
-        }
+        let j = if i < self.cols { j } else { self.rows as u32 };
+        (j as usize)
+            .wrapping_mul(self.cols as usize)
+            .wrapping_add(i as usize)
     }
 
     /// [`Table::lookup`] at biased coordinates ([`Table::biased`]); outside

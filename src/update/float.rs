@@ -82,13 +82,42 @@ pub(super) fn floor_index(f: f32, lo: i32, hi: i32) -> i32 {
     }
 }
 
-/// [`floor_index`] in `f32`.
+/// [`floor_index`] in `f32`: clamp (so that the value is exact as an
+/// integer's neighbour and not NaN), round to an integer, correct. On x86
+/// ([`ROUND_BY_ADDING`]) by [`round_by_adding`], elsewhere by the cast.
 #[inline(always)]
 fn floor_f32(f: f32, lo: i32, hi: i32) -> i32 {
     let f = if f > lo as f32 { f } else { lo as f32 };
     let f = if f < hi as f32 { f } else { hi as f32 };
-    let t = f as i32;
+    let t = if ROUND_BY_ADDING {
+        round_by_adding(f)
+    } else {
+        f as i32
+    };
     if (t as f32) > f { t - 1 } else { t }
+}
+
+/// Whether [`floor_f32`] rounds by [`round_by_adding`] instead of the
+/// cast: on x86, where `f as i32` is `cvttss2si` plus five instructions
+/// for its saturation (NaN to 0, overflow to the limits), which the clamp
+/// before it has made moot, and the sum is three (`cvtss2sd`, `addsd`,
+/// `movq`). Each line's run bounds take two floors: x86 `rig_cycles`
+/// 39,808 → 38,805 instructions per cycle, `moving5` 105,404 → 103,862
+/// and `rolling10` 41,363 → 41,229, whose two floors LLVM had already
+/// computed together in vector registers (`scripts/icount cpm --cases
+/// rig_cycles,moving5,rolling10`). Not on Arm or RISC-V, whose
+/// conversions saturate in the instruction itself.
+const ROUND_BY_ADDING: bool = cfg!(any(target_arch = "x86_64", target_arch = "x86"));
+
+/// `f` rounded to the nearest integer (ties to even), for `|f| < 2^31`:
+/// `f` is exact in `f64`, where adding `1.5·2^52` leaves a sum whose unit
+/// in the last place is 1, so the sum is rounded to an integer, and its
+/// low 32 bits are that integer in two's complement. The floor then
+/// differs from it by at most 1, which [`floor_f32`] corrects.
+#[inline(always)]
+fn round_by_adding(f: f32) -> i32 {
+    const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5·2^52
+    (f64::from(f) + SHIFTER).to_bits() as u32 as i32
 }
 
 /// [`floor_index`] on the bits of `f`. Out of line: one copy for the six
@@ -414,6 +443,41 @@ mod tests {
                 t.fixed_point(x),
                 "{x:e}"
             );
+        }
+    }
+
+    /// The floor as the cast and its correction write it, whatever
+    /// [`ROUND_BY_ADDING`] says: the reference of [`floor_f32`].
+    fn floor_cast(f: f32, lo: i32, hi: i32) -> i32 {
+        let f = if f > lo as f32 { f } else { lo as f32 };
+        let f = if f < hi as f32 { f } else { hi as f32 };
+        let t = f as i32;
+        if (t as f32) > f { t - 1 } else { t }
+    }
+
+    #[test]
+    fn rounding_by_adding_is_the_cast() {
+        for f in values() {
+            for (lo, hi) in [(-16_777_216, 16_777_216), (-5, 5), (7, 5)] {
+                let f = f.clamp(-16_777_216.0, 16_777_216.0);
+                assert_eq!(floor_f32(f, lo, hi), floor_cast(f, lo, hi), "{f}");
+                assert_eq!(floor_f32(-f, -hi, -lo), floor_cast(-f, -hi, -lo), "{f}");
+            }
+            let g = f.clamp(-2.0e9, 2.0e9);
+            if !g.is_nan() {
+                let r = round_by_adding(g);
+                assert!((r as f32 - g).abs() <= 0.5, "{g} rounds to {r}");
+            }
+        }
+        for k in -70_000..70_000i32 {
+            for d in [-0.75f32, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75] {
+                let f = k as f32 + d;
+                assert_eq!(
+                    floor_f32(f, -100_000, 100_000),
+                    libm::floorf(f) as i32,
+                    "{f}"
+                );
+            }
         }
     }
 

@@ -509,21 +509,29 @@ fn axis_line<const RING: bool, E>(
     } else {
         (line as u32) < (line_len as u32)
     };
-    let (a, b) = if on_map {
-        (lo.max(f.run_lo), hi.min(f.run_last))
+    let (a, b) = if !RING && COUNTED_RUNS && on_map && lo >= 0 && hi <= f.run_last {
+        // The whole run on the map (`lo <= hi`, see `Scan::run_range`),
+        // tested first: no clamp and no off-map count (x86 `rig_cycles`
+        // 38,805 → 38,371 instructions per cycle).
+        (lo, hi)
     } else {
-        (hi + 1, hi)
+        let (a, b) = if on_map {
+            (lo.max(f.run_lo), hi.min(f.run_last))
+        } else {
+            (hi + 1, hi)
+        };
+        // Off-map parts of the line: counted by their length, not walked.
+        // `lo..=hi` lies within `slack` cells of the map, so no sum
+        // overflows.
+        if lo < a || hi > b {
+            let on_map = if a <= b { b - a + 1 } else { 0 };
+            update.off_map += (hi - lo + 1 - on_map) as usize;
+        }
+        if a > b {
+            return Ok(());
+        }
+        (a, b)
     };
-    // Off-map parts of the line: counted by their length, not walked.
-    // `lo..=hi` lies within `slack` cells of the map, so no sum
-    // overflows.
-    if lo < a || hi > b {
-        let on_map = if a <= b { b - a + 1 } else { 0 };
-        update.off_map += (hi - lo + 1 - on_map) as usize;
-    }
-    if a > b {
-        return Ok(());
-    }
     // On the map: the line and the run's cells are in the map; their
     // slots in the buffer's ring are one addition and a wrap away.
     let pl = if RING {
