@@ -310,7 +310,10 @@ pub(super) fn apply_axis_on<C: Cell, const RING: bool>(
             };
             // Off-map parts of the line: counted by their length, not walked.
             // `lo..=hi` lies within `slack` cells of the map, so no sum
-            // overflows.
+            // overflows. Written out here, not by `count_off_map`: with it,
+            // the Cortex-M4F script's rig cycle took 38,598 instructions
+            // instead of 36,781 (`cd examples/firmware && cargo run
+            // --release`).
             if lo < a || hi > b {
                 let on_map = if a <= b { b - a + 1 } else { 0 };
                 update.off_map += (hi - lo + 1 - on_map) as usize;
@@ -520,14 +523,7 @@ fn axis_line<const RING: bool, E>(
         } else {
             (hi + 1, hi)
         };
-        // Off-map parts of the line: counted by their length, not walked.
-        // `lo..=hi` lies within `slack` cells of the map, so no sum
-        // overflows.
-        if lo < a || hi > b {
-            let on_map = if a <= b { b - a + 1 } else { 0 };
-            update.off_map += (hi - lo + 1 - on_map) as usize;
-        }
-        if a > b {
+        if !count_off_map((lo, hi), (a, b), &mut update.off_map) {
             return Ok(());
         }
         (a, b)
@@ -566,6 +562,19 @@ fn axis_line<const RING: bool, E>(
         }
         slot = 0;
     }
+}
+
+/// Count the off-map part of run `lo..=hi`, whose cells `a..=b` are on
+/// the map (none if `a > b`), into `off` by its length (not walked); and
+/// whether any cell is on the map. `lo..=hi` lies within `slack` cells of
+/// the map (`Scan::new`), so no sum overflows.
+#[inline(always)]
+pub(super) fn count_off_map((lo, hi): (i32, i32), (a, b): (i32, i32), off: &mut usize) -> bool {
+    if lo < a || hi > b {
+        let on_map = if a <= b { b - a + 1 } else { 0 };
+        *off += (hi - lo + 1 - on_map) as usize;
+    }
+    a <= b
 }
 
 /// `s mod len` for `s` in `0..2·len`: a ring slot from a global index
@@ -629,11 +638,7 @@ pub(super) fn apply_lattice<C: Cell, const KNIGHT: bool>(
         // `line` is within `3·slack` lines of the map: no overflow.
         let (ca, cb) = scan.clip_at::<KNIGHT>(line);
         let (a, b) = (lo.max(ca), hi.min(cb));
-        if lo < a || hi > b {
-            let on_map = if a <= b { b - a + 1 } else { 0 };
-            update.off_map += (hi - lo + 1 - on_map) as usize;
-        }
-        if a > b {
+        if !count_off_map((lo, hi), (a, b), &mut update.off_map) {
             continue;
         }
         // Cells a..=b of the line are on the map, so their indices are in

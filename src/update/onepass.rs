@@ -295,11 +295,7 @@ fn collect_lattice<const KNIGHT: bool>(
         };
         let (ca, cb) = scan.clip_at::<KNIGHT>(line);
         let (a, b) = (lo.max(ca), hi.min(cb));
-        if lo < a || hi > b {
-            let on_map = if a <= b { b - a + 1 } else { 0 };
-            update.off_map += (hi - lo + 1 - on_map) as usize;
-        }
-        if a > b {
+        if !count_off_map((lo, hi), (a, b), &mut update.off_map) {
             continue;
         }
         let row =

@@ -298,12 +298,7 @@ fn ring_run<C: Cell>(
     off: &mut usize,
 ) -> usize {
     let (a, b) = (lo.max(seam.run_lo), hi.min(seam.run_last));
-    // `lo..=hi` lies within `slack` cells of the window: no sum overflows.
-    if lo < a || hi > b {
-        let on_map = if a <= b { b - a + 1 } else { 0 };
-        *off += (hi - lo + 1 - on_map) as usize;
-    }
-    if a > b {
+    if !count_off_map((lo, hi), (a, b), off) {
         return 0;
     }
     let (run_seam, (rs_lo, rs_hi)) = (seam.run_seam, seam.rs);
