@@ -175,16 +175,11 @@ fn ring_line<C: Cell>(
     let Some((lo, hi)) = scan.run_range::<true>(line, run_lo) else {
         return;
     };
-    let (run_len, line_len) = (scan.run.len, scan.line.len);
-    let (run_last, line_last) = (run_lo + run_len - 1, line_lo + line_len - 1);
+    let line_len = scan.line.len;
+    let line_last = line_lo + line_len - 1;
     let mut off = 0usize;
     if line >= line_lo && line <= line_last {
-        let seam = RunSeam {
-            run_lo,
-            run_last,
-            run_seam: run_last + 1 - run_ring,
-            rs: (run_ring - run_lo, run_ring - run_lo - run_len),
-        };
+        let seam = RunSeam::new(run_lo, run_ring, scan.run.len);
         // The line's slot before or from the line axis's seam.
         let line_shift = line_ring - line_lo;
         let ls = if line <= line_last - line_ring {
@@ -221,7 +216,7 @@ fn ring_passes<C: Cell>(
 ) {
     let (run_len, line_len) = (scan.run.len, scan.line.len);
     let line_stride = scan.line.stride;
-    let (run_last, line_last) = (run_lo + run_len - 1, line_lo + line_len - 1);
+    let line_last = line_lo + line_len - 1;
     // Lines off the window: counted by the length of their runs. `lo..=hi`
     // lies within `slack` cells of the window, so no sum overflows.
     let mut off = 0usize;
@@ -240,14 +235,9 @@ fn ring_passes<C: Cell>(
     // The seams: the first global index whose slot wraps to 0 (past the
     // window's end if the ring is not turned on that axis), and the shift
     // from a global index to its slot before and after the seam.
-    let (run_seam, line_seam) = (run_last + 1 - run_ring, line_last + 1 - line_ring);
-    let (run_shift, line_shift) = (run_ring - run_lo, line_ring - line_lo);
-    let seam = RunSeam {
-        run_lo,
-        run_last,
-        run_seam,
-        rs: (run_shift, run_shift - run_len),
-    };
+    let line_seam = line_last + 1 - line_ring;
+    let line_shift = line_ring - line_lo;
+    let seam = RunSeam::new(run_lo, run_ring, run_len);
     let bands = [
         (first.max(line_lo), last.min(line_seam - 1), line_shift),
         (
@@ -280,6 +270,27 @@ struct RunSeam {
     run_last: i32,
     run_seam: i32,
     rs: (i32, i32),
+}
+
+impl RunSeam {
+    /// The run axis of `run_len` cells whose first cell is global index
+    /// `run_lo` at ring slot `run_ring`: one derivation for
+    /// [`ring_passes`] and [`ring_line`]. ([`Rect::of`] derives the same
+    /// values for both axes itself: taking them from here there, with a
+    /// line-axis twin of this type, took x86 `rolling10` from 40,195 to
+    /// 41,167 instructions per cycle through the codegen of the whole
+    /// rolling scan.)
+    #[inline(always)]
+    fn new(run_lo: i32, run_ring: i32, run_len: i32) -> Self {
+        let run_last = run_lo + run_len - 1;
+        let run_shift = run_ring - run_lo;
+        Self {
+            run_lo,
+            run_last,
+            run_seam: run_last + 1 - run_ring,
+            rs: (run_shift, run_shift - run_len),
+        }
+    }
 }
 
 /// The run `lo..=hi` (global run indices) of line `line` of a rolling
